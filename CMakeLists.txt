@@ -1,0 +1,72 @@
+cmake_minimum_required(VERSION 3.25)
+project(jishou VERSION 0.1.0 LANGUAGES C CXX)
+
+# Release by default: the engine is numeric code and debug builds are 20x slower.
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+option(JISHOU_BUILD_TESTS "Build the GoogleTest suite" ON)
+option(JISHOU_BUILD_PERF "Build the benchmarks under perf/" ON)
+option(JISHOU_WERROR "Treat warnings as errors" OFF)
+option(JISHOU_FUZZ "Build only the libFuzzer targets (needs clang)" OFF)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_POSITION_INDEPENDENT_CODE ON)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+
+# Per-target warnings: every jishou target calls this.
+function(jishou_warnings target)
+  target_compile_options(${target} PRIVATE -Wall -Wextra -Wpedantic -Wshadow=local
+    -Wno-unknown-pragmas $<$<BOOL:${JISHOU_WERROR}>:-Werror>)
+endfunction()
+
+# One static library per room (folder); an INTERFACE target while a room has no sources yet.
+function(jishou_add_room name)
+  file(GLOB sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
+  if(sources)
+    add_library(jishou_${name} STATIC ${sources})
+    jishou_warnings(jishou_${name})
+    set(scope PUBLIC)
+  else()
+    add_library(jishou_${name} INTERFACE)
+    set(scope INTERFACE)
+  endif()
+  add_library(jishou::${name} ALIAS jishou_${name})
+  set(JISHOU_ROOM_SCOPE ${scope} PARENT_SCOPE)
+endfunction()
+
+if(JISHOU_FUZZ)
+  add_subdirectory(tests/fuzz)
+  return()
+endif()
+
+find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+find_package(TBB REQUIRED)
+find_package(embree 3 REQUIRED)
+find_package(fmt REQUIRED)
+find_package(nlohmann_json REQUIRED)
+find_package(CLI11 REQUIRED)
+find_package(nanoflann REQUIRED)
+find_package(tinyobjloader REQUIRED)
+find_package(SQLite3 REQUIRED)
+find_package(OpenCL REQUIRED)
+include(${PROJECT_SOURCE_DIR}/cmake/JishouOpenCV.cmake)
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(TOMLPP REQUIRED IMPORTED_TARGET tomlplusplus)
+
+add_subdirectory(library)
+add_subdirectory(engine)
+add_subdirectory(kernels)
+add_subdirectory(scheduler)
+add_subdirectory(tools)
+
+if(JISHOU_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()
+if(JISHOU_BUILD_PERF)
+  add_subdirectory(perf)
+endif()

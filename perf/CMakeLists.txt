@@ -1,0 +1,11 @@
+# Google Benchmark and end-to-end benchmarks; each *_bench.cpp is one executable.
+find_package(benchmark REQUIRED)
+file(GLOB JISHOU_BENCHES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_bench.cpp)
+foreach(src ${JISHOU_BENCHES})
+  get_filename_component(name ${src} NAME_WE)
+  add_executable(${name} ${src})
+  target_link_libraries(${name} PRIVATE jishou::scheduler jishou::kernels jishou::engine
+    jishou::library benchmark::benchmark TBB::tbb)
+  set_target_properties(${name} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/perf)
+  jishou_warnings(${name})
+endforeach()

@@ -3,4 +3,4 @@
 jishou_add_room(library)
 target_include_directories(jishou_library PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(jishou_library PUBLIC Eigen3::Eigen fmt::fmt nlohmann_json::nlohmann_json
-  PRIVATE tinyobjloader::tinyobjloader)
+  PRIVATE tinyobjloader::tinyobjloader OpenSSL::Crypto)

@@ -8,7 +8,7 @@ PKGS=(
   libopenimageio-dev openimageio-tools
   ocl-icd-opencl-dev opencl-c-headers opencl-clhpp-headers pocl-opencl-icd clinfo
   libnanoflann-dev nlohmann-json3-dev libcli11-dev libfmt-dev libtomlplusplus-dev
-  libsqlite3-dev sqlite3 libtinygltf-dev libtinyobjloader-dev
+  libsqlite3-dev sqlite3 libtinygltf-dev libtinyobjloader-dev libssl-dev
   libgtest-dev libgmock-dev googletest libbenchmark-dev
   clang libclang-rt-14-dev
 )

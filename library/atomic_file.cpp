@@ -29,8 +29,11 @@ void write_file_atomic(const fs::path& path, const std::function<void(std::ostre
   std::error_code ec;
   fs::create_directories(parent, ec);
   if (ec) throw TemporaryFailure(parent.string() + ": cannot create folder: " + ec.message());
-  const fs::path tmp = parent / ("." + path.filename().string() + ".tmp." +
-                                 std::to_string(::getpid()) + "." + std::to_string(counter++));
+  // Built with append: GCC 12 gives a false -Werror=restrict on "." + std::string.
+  std::string tmp_name = ".";
+  tmp_name.append(path.filename().string()).append(".tmp.").append(std::to_string(::getpid()));
+  tmp_name.append(".").append(std::to_string(counter++));
+  const fs::path tmp = parent / tmp_name;
   try {
     {
       std::ofstream out(tmp, std::ios::binary | std::ios::trunc);

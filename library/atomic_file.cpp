@@ -29,8 +29,11 @@ void write_file_atomic(const fs::path& path, const std::function<void(std::ostre
   std::error_code ec;
   fs::create_directories(parent, ec);
   if (ec) throw TemporaryFailure(parent.string() + ": cannot create folder: " + ec.message());
-  const fs::path tmp = parent / ("." + path.filename().string() + ".tmp." +
-                                 std::to_string(::getpid()) + "." + std::to_string(counter++));
+  // Built by appending: GCC 12 -O3 reports a false -Wrestrict on `"." + std::string&&`.
+  std::string tmp_name = ".";
+  tmp_name += path.filename().string();
+  tmp_name += ".tmp." + std::to_string(::getpid()) + "." + std::to_string(counter++);
+  const fs::path tmp = parent / tmp_name;
   try {
     {
       std::ofstream out(tmp, std::ios::binary | std::ios::trunc);

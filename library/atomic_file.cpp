@@ -29,10 +29,10 @@ void write_file_atomic(const fs::path& path, const std::function<void(std::ostre
   std::error_code ec;
   fs::create_directories(parent, ec);
   if (ec) throw TemporaryFailure(parent.string() + ": cannot create folder: " + ec.message());
-  // Built by appending: GCC 12 -O3 reports a false -Wrestrict on `"." + std::string&&`.
+  // Built with append: GCC 12 gives a false -Werror=restrict on "." + std::string.
   std::string tmp_name = ".";
-  tmp_name += path.filename().string();
-  tmp_name += ".tmp." + std::to_string(::getpid()) + "." + std::to_string(counter++);
+  tmp_name.append(path.filename().string()).append(".tmp.").append(std::to_string(::getpid()));
+  tmp_name.append(".").append(std::to_string(counter++));
   const fs::path tmp = parent / tmp_name;
   try {
     {

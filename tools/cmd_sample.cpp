@@ -1,0 +1,136 @@
+// `jishou sample`: a template mesh -> point cloud, by area-uniform sampling or by virtual scanning.
+#include <fmt/format.h>
+
+#include <chrono>
+#include <cmath>
+#include <filesystem>
+#include <iostream>
+#include <nlohmann/json.hpp>
+#include <numbers>
+
+#include "engine/sampling.hpp"
+#include "library/error.hpp"
+#include "library/log.hpp"
+#include "library/mesh_io.hpp"
+#include "library/ply.hpp"
+#include "tools/command_registry.hpp"
+
+namespace {
+
+struct Options {
+  std::string input;
+  std::size_t points = 0;
+  double spacing = 0.0;
+  int views = 0;
+  double elevation = 30.0;
+  double distance = 3.0;
+  std::size_t rays = 40000;
+  double noise = 0.0;
+  std::uint64_t seed = 1;
+  std::string out;
+  bool json = false;
+};
+
+void run(const Options& o) {
+  namespace fs = std::filesystem;
+  using namespace jishou;
+  const auto t0 = std::chrono::steady_clock::now();
+  if (fs::path(o.out).extension() != ".ply") throw UsageError(fmt::format("--out {}: must end in .ply", o.out));
+  if (o.views == 0 && (o.points > 0) == (o.spacing > 0.0))
+    throw UsageError("area sampling needs exactly one of --points N or --spacing S");
+  if (o.spacing < 0.0 || !std::isfinite(o.spacing)) throw UsageError("--spacing must be > 0");
+  if (!fs::exists(o.input))
+    throw MissingInput(o.input, "no such mesh file (library codes are not supported by `jishou sample` yet)");
+  MeshFileInfo info;
+  const Mesh mesh = read_mesh(o.input, &info);
+
+  Cloud cloud;
+  nlohmann::json j;
+  j["input"] = o.input;
+  j["seed"] = o.seed;
+  j["area_m2"] = mesh.area();
+  if (o.views == 0) {
+    if (o.noise != 0.0) throw UsageError("--noise applies to virtual scans only (give --views K)");
+    SurfaceSampleSettings s;
+    s.points = o.points;
+    s.spacing = o.spacing;
+    s.seed = o.seed;
+    SampleResult r = sample_surface(mesh, s, o.input);
+    cloud = std::move(r.cloud);
+    j["mode"] = "area";
+    j["spacing_m"] = r.spacing;  // expected median nearest-neighbour distance
+  } else {
+    VirtualScanSettings s;
+    s.viewpoints = ring_viewpoints(mesh, o.views, o.elevation, o.distance);
+    s.rays_per_view = o.rays;
+    s.noise_sigma = o.noise;
+    s.seed = o.seed;
+    s.max_points = o.points;
+    if (o.spacing > 0.0) {
+      // Ray spacing S at the distance of the mesh centre: angular step S / d.
+      const double d = (s.viewpoints[0] - mesh.origin -
+                        0.5 * (mesh.local_bounds().first + mesh.local_bounds().second).cast<double>())
+                           .norm();
+      s.angular_step_deg = o.spacing / d * 180.0 / std::numbers::pi;
+    }
+    ScanResult r = virtual_scan(mesh, s, o.input);
+    cloud = std::move(r.cloud);
+    j["mode"] = "scan";
+    j["views"] = o.views;
+    j["rays"] = r.rays;
+    j["hits"] = r.hits;
+    j["hits_per_view"] = r.hits_per_view;
+    j["noise_sigma_m"] = o.noise;
+  }
+  if (cloud.size() >= 2) j["median_spacing_m"] = median_spacing(cloud, 20000, o.seed);
+
+  std::vector<Eigen::Vector3d> full(cloud.size());
+  for (std::size_t i = 0; i < cloud.size(); ++i) full[i] = cloud.point(i);
+  PlyWriteSettings ws;
+  ws.double_positions = !cloud.origin.isZero();  // survey-sized coordinates need double
+  ws.comment = fmt::format("jishou sample {} seed {}", fs::path(o.input).filename().string(), o.seed);
+  write_ply(o.out, full, cloud.normals, {}, ws);
+
+  const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  j["points"] = cloud.size();
+  j["out"] = o.out;
+  j["seconds"] = seconds;
+  if (o.json) {
+    std::cout << j.dump(2) << "\n";
+  } else {
+    std::cout << fmt::format("points {}\narea {:.6g} m^2\n", cloud.size(), mesh.area());
+    if (j.contains("median_spacing_m"))
+      std::cout << fmt::format("median spacing {:.6g} m\n", j["median_spacing_m"].get<double>());
+    if (o.views > 0) std::cout << fmt::format("rays {} hits {}\n", j["rays"].get<std::size_t>(), j["hits"].get<std::size_t>());
+    std::cout << fmt::format("seconds {:.3f}\nwrote {}\n", seconds, o.out);
+  }
+  log_info("sample: {} points from {} -> {}", cloud.size(), o.input, o.out);
+}
+
+void setup(CLI::App& app, int&) {
+  auto opts = std::make_shared<Options>();
+  auto* sub = app.add_subcommand("sample", "Turn a template mesh into a point cloud (area sampling or virtual scan)");
+  sub->add_option("mesh", opts->input, "Mesh file (.obj .ply .stl .off .gltf .glb)")->required();
+  auto* pts = sub->add_option("--points", opts->points,
+                              "Area mode: number of samples. Scan mode: keep at most N hits");
+  auto* sp = sub->add_option("--spacing", opts->spacing,
+                             "Area mode: target median nearest-neighbour distance (m). Scan mode: ray spacing "
+                             "at the mesh centre (m)");
+  pts->excludes(sp);
+  sub->add_option("--views", opts->views, "Virtual scan from K viewpoints on a ring (0 = area sampling)")
+      ->check(CLI::Range(0, 10000));
+  sub->add_option("--elevation", opts->elevation, "Ring elevation above the xy plane (degrees)")
+      ->capture_default_str();
+  sub->add_option("--distance", opts->distance, "Ring radius in bounding-sphere radii (> 1)")->capture_default_str();
+  sub->add_option("--rays", opts->rays, "Scan mode without --spacing: rays per view")->capture_default_str();
+  sub->add_option("--noise", opts->noise, "Scan mode: Gaussian noise sigma per coordinate (m)")
+      ->check(CLI::NonNegativeNumber);
+  sub->add_option("--seed", opts->seed, "Random seed (same seed, same cloud)")->capture_default_str();
+  sub->add_option("--out", opts->out, "Output cloud (.ply, binary, with normals)")->required();
+  sub->add_flag("--json", opts->json, "Print the summary as JSON");
+  sub->footer(jishou::cli::example("jishou sample lion.ply --spacing 0.005 --views 6 --noise 0.001 --out lion_scan.ply"));
+  sub->callback([opts] { run(*opts); });
+}
+
+}  // namespace
+JISHOU_REGISTER_COMMAND(300, setup);

@@ -2,6 +2,7 @@
 #include "engine/kdtree.hpp"
 
 #include <gtest/gtest.h>
+#include <oneapi/tbb/parallel_for.h>
 
 #include <algorithm>
 #include <cmath>
@@ -180,6 +181,27 @@ TEST(KdTree, BadInputsThrow) {
   EXPECT_THROW(tree.radius(nan_q, 1.0f, ri, rs), UsageError);
   EXPECT_THROW(tree.radius(Eigen::Vector3f::Zero(), -1.0f, ri, rs), UsageError);
   EXPECT_THROW(tree.radius(Eigen::Vector3f::Zero(), std::numeric_limits<float>::quiet_NaN(), ri, rs), UsageError);
+}
+
+}  // namespace
+}  // namespace jishou
+
+namespace jishou {
+namespace {
+
+TEST(KdTree, ConcurrentQueriesEqualSerialOnes) {
+  const Pts pts = random_cloud(20000, 21, 1.0f);
+  const KdTree tree(pts);
+  const Pts queries = random_cloud(20000, 22, 1.0f);
+  std::vector<std::uint32_t> serial(queries.size()), parallel(queries.size());
+  for (std::size_t i = 0; i < queries.size(); ++i) serial[i] = tree.nearest(queries[i]).first;
+  tbb::parallel_for(std::size_t(0), queries.size(), [&](std::size_t i) {
+    std::uint32_t idx[4];
+    float sq[4];
+    tree.knn(queries[i], 4, idx, sq);
+    parallel[i] = idx[0];
+  });
+  EXPECT_EQ(serial, parallel);
 }
 
 }  // namespace

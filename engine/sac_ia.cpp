@@ -1,0 +1,191 @@
+#include "engine/sac_ia.hpp"
+
+#include <oneapi/tbb/parallel_for.h>
+
+#include <algorithm>
+#include <cmath>
+
+#include "engine/kdtree.hpp"
+#include "engine/robust_loss.hpp"
+#include "library/random.hpp"
+
+namespace jishou {
+
+namespace {
+
+struct Scored {
+  Hypothesis h;
+  bool valid = false;
+  bool prerejected = false;
+};
+
+// Penalty sum with early exit once it exceeds `bound` (the best so far, fixed for the batch).
+double penalty_sum(const Similarity& T, std::span<const Eigen::Vector3f> pts, const KdTree& tree,
+                   const SacIaSettings& s, double bound, std::size_t* agree) {
+  const Eigen::Matrix3f L = T.linear().cast<float>();
+  const Eigen::Vector3f t = T.t.cast<float>();
+  const float cap = float(s.penalty_cap);
+  const float in2 = float(s.inlier_distance * s.inlier_distance);
+  double sum = 0;
+  std::size_t a = 0;
+  for (const auto& p : pts) {
+    const auto [j, d2] = tree.nearest(L * p + t);
+    (void)j;
+    if (d2 <= in2) ++a;
+    sum += huber(std::min(std::sqrt(d2), cap), s.huber_delta);
+    if (sum > bound) {
+      if (agree) *agree = a;
+      return sum;
+    }
+  }
+  if (agree) *agree = a;
+  return sum;
+}
+
+bool same_pose(const Similarity& a, const Similarity& b, double size) {
+  return (a.t - b.t).norm() < 0.1 * size && rotation_angle_deg(a.R, b.R) < 10.0;
+}
+
+}  // namespace
+
+Hypothesis score_pose(const Similarity& T, std::span<const Eigen::Vector3f> score_points, const KdTree& scan_tree,
+                      const SacIaSettings& settings) {
+  Hypothesis h;
+  h.T = T;
+  std::size_t agree = 0;
+  const double sum = penalty_sum(T, score_points, scan_tree, settings, INFINITY, &agree);
+  const double n = double(std::max<std::size_t>(1, score_points.size()));
+  h.penalty = sum / n;
+  h.agreement = double(agree) / n;
+  return h;
+}
+
+SacIaResult sac_ia(std::span<const Eigen::Vector3f> templ_points, std::span<const Eigen::Vector3f> scan_keypoints,
+                   const FeatureMatches& matches, std::span<const Eigen::Vector3f> score_points,
+                   const KdTree& scan_tree, const SacIaSettings& s) {
+  SacIaResult result;
+  const std::size_t nq = scan_keypoints.size();
+  const std::size_t k = matches.k;
+  if (nq < 3 || k == 0 || score_points.empty()) return result;
+  // Template size: for pose de-duplication.
+  Eigen::Vector3f lo = score_points[0], hi = score_points[0];
+  for (const auto& p : score_points) {
+    lo = lo.cwiseMin(p);
+    hi = hi.cwiseMax(p);
+  }
+  const double size = double((hi - lo).norm());
+  const double min_d2 = s.min_sample_distance * s.min_sample_distance;
+  const double cos_tilt = std::cos(s.max_tilt_deg * M_PI / 180.0);
+  const double n_score = double(score_points.size());
+  std::vector<Hypothesis> best;
+  std::vector<Scored> batch(std::size_t(std::max(1, s.batch)));
+  const auto evaluate = [&](std::uint64_t h, double bound) {
+    Scored out;
+    CounterRng rng(s.seed, h);
+    std::uint32_t qi[3];
+    int tries = 0;
+    for (int c = 0; c < 3; ++c) {
+      for (;;) {
+        qi[c] = std::uint32_t(rng.below(nq));
+        bool ok = true;
+        for (int e = 0; e < c; ++e)
+          ok = ok && (scan_keypoints[qi[c]] - scan_keypoints[qi[e]]).squaredNorm() >= min_d2;
+        if (ok || ++tries > 30) break;
+      }
+    }
+    Eigen::Vector3d P[3], Q[3];
+    for (int c = 0; c < 3; ++c) {
+      const std::uint32_t t = matches.target[std::size_t(qi[c]) * k + rng.below(k)];
+      P[c] = templ_points[t].cast<double>();
+      Q[c] = scan_keypoints[qi[c]].cast<double>();
+    }
+    // Prerejection on edge-length ratios: a similarity scales every edge by the same factor.
+    double rmin = INFINITY, rmax = 0;
+    for (int a = 0; a < 3; ++a) {
+      const int b = (a + 1) % 3;
+      const double lp = (P[a] - P[b]).norm(), lq = (Q[a] - Q[b]).norm();
+      if (lp <= 1e-9) {
+        out.prerejected = true;
+        return out;
+      }
+      rmin = std::min(rmin, lq / lp);
+      rmax = std::max(rmax, lq / lp);
+    }
+    if (rmax > rmin * (1 + s.edge_tolerance) || rmin < s.scale_lo * (1 - s.edge_tolerance) ||
+        rmax > s.scale_hi * (1 + s.edge_tolerance)) {
+      out.prerejected = true;
+      return out;
+    }
+    const Similarity T = umeyama(std::span<const Eigen::Vector3d>(P, 3), std::span<const Eigen::Vector3d>(Q, 3));
+    const double sc = T.s.x();
+    if (!(sc >= s.scale_lo && sc <= s.scale_hi) || !T.R.allFinite() || !T.t.allFinite()) {
+      out.prerejected = true;
+      return out;
+    }
+    if (s.up_axis && (T.R * s.up_axis->normalized()).z() < cos_tilt) {
+      out.prerejected = true;
+      return out;
+    }
+    std::size_t agree = 0;
+    const double sum = penalty_sum(T, score_points, scan_tree, s, bound, &agree);
+    out.valid = sum <= bound;
+    out.h.T = T;
+    out.h.penalty = sum / n_score;
+    out.h.agreement = double(agree) / n_score;
+    out.h.index = h;
+    return out;
+  };
+  const auto insert_best = [&](const Hypothesis& h) {
+    for (auto& b : best)
+      if (same_pose(b.T, h.T, size)) {
+        if (h.penalty < b.penalty) b = h;
+        std::sort(best.begin(), best.end(), [](auto& x, auto& y) { return x.penalty < y.penalty; });
+        return;
+      }
+    best.push_back(h);
+    std::sort(best.begin(), best.end(), [](auto& x, auto& y) {
+      return x.penalty != y.penalty ? x.penalty < y.penalty : x.index < y.index;
+    });
+    if (int(best.size()) > s.keep) best.pop_back();
+  };
+  std::uint64_t next = 0;
+  while (int(next) < s.max_hypotheses) {
+    const std::size_t count = std::min<std::size_t>(batch.size(), std::size_t(s.max_hypotheses) - next);
+    // The bound admits anything that could enter the kept list: the worst kept penalty.
+    const double bound = int(best.size()) < s.keep ? INFINITY : best.back().penalty * n_score;
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, count, 8), [&](const auto& r) {
+      for (std::size_t i = r.begin(); i != r.end(); ++i) batch[i] = evaluate(next + i, bound);
+    });
+    for (std::size_t i = 0; i < count; ++i) {
+      result.prerejected += batch[i].prerejected;
+      if (batch[i].valid) insert_best(batch[i].h);
+    }
+    next += count;
+    result.evaluated = int(next);
+    // Early stop: inlier ratio w of the correspondences under the best pose; P(all-inlier triple) = w³.
+    if (!best.empty() && int(next) >= s.min_hypotheses) {
+      const Similarity& T = best.front().T;
+      const Eigen::Matrix3f L = T.linear().cast<float>();
+      const Eigen::Vector3f t = T.t.cast<float>();
+      const float in2 = float(s.inlier_distance * s.inlier_distance) * 4.0f;
+      std::size_t good = 0;
+      for (std::size_t q = 0; q < nq; ++q)
+        for (std::size_t j = 0; j < k; ++j)
+          good += (L * templ_points[matches.target[q * k + j]] + t - scan_keypoints[q]).squaredNorm() <= in2;
+      const double w = double(good) / double(nq * k);
+      result.correspondence_inliers = w;
+      const double p_good = w * w * w;
+      if (p_good > 0) {
+        const double needed = std::log(1 - s.confidence) / std::log(std::max(1e-12, 1 - p_good));
+        if (double(next) >= needed) {
+          result.stopped_early = int(next) < s.max_hypotheses;
+          break;
+        }
+      }
+    }
+  }
+  result.best = std::move(best);
+  return result;
+}
+
+}  // namespace jishou

@@ -1,0 +1,63 @@
+// Coarse registration: SAC-IA (Rusu et al. 2009) with scale. Each hypothesis draws three scan
+// samples at least a minimum distance apart, pairs each with one of its k most similar template
+// features, rejects cheaply on edge-length ratios, fits a similarity (Umeyama) and is scored by the
+// seed's Huber penalty (Eq. 2–3) of template→scan nearest distances. Hypothesis h draws from
+// CounterRng(seed, h) and batches are reduced in index order: bit-identical at any thread count.
+#pragma once
+#include <Eigen/Core>
+#include <cstdint>
+#include <optional>
+#include <span>
+#include <vector>
+
+#include "engine/feature_match.hpp"
+#include "engine/similarity.hpp"
+
+namespace jishou {
+
+class KdTree;
+
+struct SacIaSettings {
+  std::uint64_t seed = 1;          // the random stream (printed in reports)
+  int min_hypotheses = 1000;       // never stop before this many
+  int max_hypotheses = 30000;      // iteration cap
+  int batch = 512;                 // hypotheses evaluated in parallel between stop checks
+  double confidence = 0.999;       // early stop when P(missed an all-inlier sample) < 1 − confidence
+  double min_sample_distance = 0.05;  // m: scan samples of one hypothesis at least this far apart
+  double edge_tolerance = 0.2;     // prerejection: edge-length ratios within this relative spread
+  double scale_lo = 0.7;           // accepted isotropic scale of a hypothesis (template → scan)
+  double scale_hi = 1.45;
+  double huber_delta = 0.01;       // m: δ of the Huber penalty
+  double penalty_cap = 0.05;       // m: distances are capped here (parts the scan never saw)
+  double inlier_distance = 0.01;   // m: a correspondence agrees with a pose within this distance
+  std::optional<Eigen::Vector3d> up_axis;  // template axis that must map near world +z (up prior)
+  double max_tilt_deg = 20;        // with up_axis: the largest accepted tilt
+  int keep = 5;                    // best distinct hypotheses returned
+};
+
+struct Hypothesis {
+  Similarity T;               // template → scan
+  double penalty = 0;         // mean Huber penalty over the score points (m²)
+  double agreement = 0;       // fraction of score points within inlier_distance
+  std::uint64_t index = 0;    // which hypothesis of the stream
+};
+
+struct SacIaResult {
+  std::vector<Hypothesis> best;      // best first, distinct poses
+  int evaluated = 0;                 // hypotheses drawn
+  int prerejected = 0;               // rejected by edge ratios, scale or up prior before scoring
+  double correspondence_inliers = 0; // estimated inlier ratio of the correspondences (best pose)
+  bool stopped_early = false;        // met the confidence before the cap
+};
+
+// templ_points[i] has descriptor matched by `matches` for scan keypoint q (scan_keypoints[q]).
+// Scores transform `score_points` (template frame) and look up `scan_tree` (scan local frame).
+SacIaResult sac_ia(std::span<const Eigen::Vector3f> templ_points, std::span<const Eigen::Vector3f> scan_keypoints,
+                   const FeatureMatches& matches, std::span<const Eigen::Vector3f> score_points,
+                   const KdTree& scan_tree, const SacIaSettings& settings);
+
+// Mean Huber penalty and agreement of a pose (the score SAC-IA uses), for re-ranking after ICP.
+Hypothesis score_pose(const Similarity& T, std::span<const Eigen::Vector3f> score_points, const KdTree& scan_tree,
+                      const SacIaSettings& settings);
+
+}  // namespace jishou

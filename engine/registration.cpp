@@ -1,0 +1,249 @@
+#include "engine/registration.hpp"
+
+#include <Eigen/Eigenvalues>
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <fmt/format.h>
+
+#include "engine/downsample.hpp"
+#include "engine/feature_match.hpp"
+#include "engine/sampling.hpp"
+
+namespace jishou {
+
+namespace {
+using Clock = std::chrono::steady_clock;
+double since(Clock::time_point t0) { return std::chrono::duration<double>(Clock::now() - t0).count(); }
+
+std::pair<Eigen::Vector3f, Eigen::Vector3f> bounds_of(std::span<const Eigen::Vector3f> pts) {
+  Eigen::Vector3f lo = pts[0], hi = pts[0];
+  for (const auto& p : pts) {
+    lo = lo.cwiseMin(p);
+    hi = hi.cwiseMax(p);
+  }
+  return {lo, hi};
+}
+
+Eigen::Vector3f centroid_f(std::span<const Eigen::Vector3f> pts) {
+  Eigen::Vector3d c = Eigen::Vector3d::Zero();
+  for (const auto& p : pts) c += p.cast<double>();
+  return (c / double(std::max<std::size_t>(1, pts.size()))).cast<float>();
+}
+
+// Scan points inside the box of the transformed template, grown by `margin` (scan units).
+std::vector<Eigen::Vector3f> crop_to_template(std::span<const Eigen::Vector3f> scan, const Similarity& T,
+                                              const Eigen::Vector3f& tlo, const Eigen::Vector3f& thi, double margin) {
+  std::vector<Eigen::Vector3f> out;
+  const Eigen::Vector3f ext = (thi - tlo);
+  const Eigen::Vector3f m = (ext.array() * 0.0f + float(margin)).matrix();
+  const Eigen::Vector3f lo = tlo - m.cwiseQuotient(T.s.cast<float>()), hi = thi + m.cwiseQuotient(T.s.cast<float>());
+  for (const auto& q : scan) {
+    const Eigen::Vector3f p = T.apply_inverse(q.cast<double>()).cast<float>();
+    if ((p.array() >= lo.array()).all() && (p.array() <= hi.array()).all()) out.push_back(q);
+  }
+  return out;
+}
+
+std::vector<Eigen::Vector3f> pick(std::span<const Eigen::Vector3f> pts, std::size_t count, std::uint64_t seed) {
+  std::vector<Eigen::Vector3f> out;
+  for (auto i : random_subset(pts.size(), count, seed)) out.push_back(pts[i]);
+  return out;
+}
+}  // namespace
+
+std::shared_ptr<const TemplateModel> prepare_template(const Mesh& mesh, const TemplateSettings& s) {
+  auto model = std::make_shared<TemplateModel>();
+  model->settings = s;
+  model->mesh_origin = mesh.origin;
+  const auto [lo, hi] = mesh.local_bounds();
+  model->size = double((hi - lo).maxCoeff());
+  SurfaceSampleSettings ss;
+  ss.seed = s.seed;
+  if (s.dense_points > 0) {
+    ss.points = s.dense_points;
+  } else if (s.dense_spacing > 0) {
+    ss.points = std::clamp<std::size_t>(points_for_spacing(mesh.area(), s.dense_spacing), 4000, 60000);
+  } else {
+    ss.points = 20000;
+  }
+  Mesh local = mesh;
+  local.origin.setZero();
+  const SampleResult sample = sample_surface(local, ss, "template");
+  model->dense = sample.cloud.points;
+  model->dense_tree = std::make_unique<KdTree>(model->dense);
+  model->voxel = model->size * s.feature_voxel_fraction;
+  model->keypoints = voxel_downsample(model->dense, model->voxel);
+  KdTree key_tree(model->keypoints);
+  NormalSettings ns;
+  ns.max_radius = s.normal_radius_voxels * model->voxel;
+  const Eigen::Vector3f centre = centroid_f(model->dense);
+  const auto normals = estimate_normals(model->keypoints, key_tree, centre, ns);
+  std::vector<std::uint32_t> all(model->keypoints.size());
+  for (std::size_t i = 0; i < all.size(); ++i) all[i] = std::uint32_t(i);
+  FpfhSettings fs;
+  fs.radius = s.fpfh_radius_voxels * model->voxel;
+  model->features = compute_fpfh(model->keypoints, normals, key_tree, all, fs);
+  model->score_points = pick(model->dense, s.score_points, s.seed ^ 0x5C0E);
+  return model;
+}
+
+RegistrationResult register_template(const Mesh& mesh, const Cloud& scan, const RegistrationSettings& settings) {
+  const auto t0 = Clock::now();
+  TemplateSettings ts;
+  ts.seed = settings.seed;
+  if (scan.size() >= 2) {
+    // Density matched to the scan: twice as dense as the scan's median spacing (template units).
+    const double spacing = median_spacing(scan, 5000, settings.seed) / std::max(1e-9, settings.scale_prior);
+    ts.dense_spacing = spacing / 2.0;
+  }
+  auto model = prepare_template(mesh, ts);
+  const double prep = since(t0);
+  RegistrationResult r = register_template(*model, scan, settings);
+  r.seconds.sampling = prep;  // template sampling and its features (cached per template in a run)
+  r.seconds.total = since(t0);
+  return r;
+}
+
+RegistrationResult register_template(const TemplateModel& templ, const Cloud& scan_in,
+                                     const RegistrationSettings& settings) {
+  const auto t_start = Clock::now();
+  RegistrationResult r;
+  const auto finish = [&](FitStatus st, std::string why) {
+    r.status = st;
+    r.reason = std::move(why);
+    r.seconds.total = since(t_start);
+    return r;
+  };
+  // 1. Local frame: subtract the scan centroid in double before any float work.
+  std::vector<Eigen::Vector3f> scan;
+  scan.reserve(scan_in.size());
+  Eigen::Vector3d origin = Eigen::Vector3d::Zero();
+  for (std::size_t i = 0; i < scan_in.size(); ++i) origin += scan_in.points[i].cast<double>();
+  if (scan_in.size() > 0) origin /= double(scan_in.size());
+  for (const auto& p : scan_in.points) scan.push_back((p.cast<double>() - origin).cast<float>());
+  origin += scan_in.origin;
+  if (scan.size() < settings.min_points)
+    return finish(FitStatus::degenerate, fmt::format("only {} scan points (need {})", scan.size(), settings.min_points));
+  {
+    Eigen::Matrix3d C = Eigen::Matrix3d::Zero();
+    for (const auto& p : scan) C += p.cast<double>() * p.cast<double>().transpose();
+    Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(C / double(scan.size()));
+    const Eigen::Vector3d ev = es.eigenvalues().cwiseMax(0.0).cwiseSqrt();
+    if (ev(2) <= 1e-9) return finish(FitStatus::degenerate, "all scan points coincide");
+    if (ev(1) < 0.01 * ev(2)) return finish(FitStatus::degenerate, "scan points are collinear");
+    if (ev(0) < 0.01 * ev(2)) return finish(FitStatus::degenerate, "scan points are planar (no 3D shape to fit)");
+  }
+  if (templ.dense.empty() || templ.keypoints.size() < 3)
+    return finish(FitStatus::failed, "template has too few samples");
+
+  // 2–3. Scale: prior with bounds, robust Eq. 1 for the starting value.
+  auto t_stage = Clock::now();
+  ScaleSettings scs = settings.scale;
+  scs.prior = settings.scale_prior;
+  r.scale_estimate = estimate_scale(scan, templ.dense, scs);
+  const ScaleEstimate& se = r.scale_estimate;
+  const double s0 = se.initial;
+
+  // 4. Features on the scan at the template's voxel, scaled into scan units.
+  const double voxel = templ.voxel * s0;
+  const auto keypoints = voxel_downsample(scan, voxel);
+  if (keypoints.size() < 3) return finish(FitStatus::degenerate, "scan has fewer than 3 voxels at the feature scale");
+  KdTree key_tree(keypoints);
+  NormalSettings ns;
+  ns.max_radius = templ.settings.normal_radius_voxels * voxel;
+  const auto normals = estimate_normals(keypoints, key_tree, se.centre.cast<float>(), ns);
+  std::vector<std::uint32_t> all(keypoints.size());
+  for (std::size_t i = 0; i < all.size(); ++i) all[i] = std::uint32_t(i);
+  FpfhSettings fs;
+  fs.radius = templ.settings.fpfh_radius_voxels * voxel;
+  const auto scan_features = compute_fpfh(keypoints, normals, key_tree, all, fs);
+  SacIaSettings cs = settings.coarse;
+  const auto matches = match_features(scan_features, templ.features, 4);
+  // Scoring cloud: the scan at a third of the feature voxel (bounded cost, density-independent).
+  const auto score_scan = scan.size() > 20000 ? voxel_downsample(scan, voxel / 3) : scan;
+  KdTree score_tree(score_scan);
+  r.seconds.features = since(t_stage);
+
+  // 5. Coarse: SAC-IA.
+  t_stage = Clock::now();
+  if (!settings.coarse_absolute) {
+    cs.seed = settings.seed;
+    cs.min_sample_distance = 0.2 * templ.size * s0;
+    cs.huber_delta = voxel;
+    cs.penalty_cap = 3 * voxel;
+    cs.inlier_distance = voxel;
+    cs.scale_lo = se.lo;
+    cs.scale_hi = se.hi;
+    cs.keep = std::max(1, settings.fine_candidates);
+    cs.up_axis = settings.up_axis;
+  }
+  const SacIaResult coarse = sac_ia(templ.keypoints, keypoints, matches, templ.score_points, score_tree, cs);
+  r.hypotheses = coarse.evaluated;
+  r.seconds.coarse = since(t_stage);
+  if (coarse.best.empty()) return finish(FitStatus::failed, "coarse registration found no admissible hypothesis");
+
+  // 6. Fine: scaling ICP from the best few hypotheses, re-ranked by the Huber score.
+  t_stage = Clock::now();
+  const auto [tlo, thi] = bounds_of(templ.dense);
+  ScalingIcpSettings fine = settings.fine;
+  const auto fine_settings_for = [&](const Similarity& T) {
+    ScalingIcpSettings f = fine;
+    if (!settings.fine_absolute) {
+      const double c = T.s.mean();
+      f.scale_lo = Eigen::Vector3d::Constant(std::max(se.lo, c * (1 - settings.aniso_bound)));
+      f.scale_hi = Eigen::Vector3d::Constant(std::min(se.hi, c * (1 + settings.aniso_bound)));
+      f.max_distance = 2 * voxel;
+      f.min_distance = 0.35 * voxel;
+    }
+    return f;
+  };
+  SacIaSettings rescoring = cs;
+  std::vector<Eigen::Vector3f> rescoring_points = pick(templ.dense, 1000, settings.seed ^ 0xF1E);
+  Similarity best_T;
+  double best_penalty = INFINITY;
+  for (const Hypothesis& h : coarse.best) {
+    const auto crop = crop_to_template(scan, h.T, tlo, thi, 0.1 * templ.size * s0);
+    if (crop.size() < settings.min_points) continue;
+    const auto sub = pick(crop, 1500, settings.seed ^ h.index);
+    ScalingIcpSettings f = fine_settings_for(h.T);
+    f.max_iterations = 25;
+    const ScalingIcpResult icp = scaling_icp(templ.dense, *templ.dense_tree, sub, h.T, f);
+    const Hypothesis scored = score_pose(icp.T, rescoring_points, score_tree, rescoring);
+    if (scored.penalty < best_penalty) {
+      best_penalty = scored.penalty;
+      best_T = icp.T;
+    }
+  }
+  if (!std::isfinite(best_penalty)) return finish(FitStatus::failed, "no coarse hypothesis overlaps enough scan points");
+  const auto crop = crop_to_template(scan, best_T, tlo, thi, 0.05 * templ.size * s0);
+  const auto sub = pick(crop, settings.fine_points, settings.seed ^ 0xF17E);
+  ScalingIcpSettings f = fine_settings_for(best_T);
+  const ScalingIcpResult icp = scaling_icp(templ.dense, *templ.dense_tree, sub, best_T, f);
+  r.icp_iterations = icp.iterations;
+  r.seconds.fine = since(t_stage);
+
+  // 7. Acceptance.
+  const Similarity& T = icp.T;
+  r.quality.rms_m = icp.rms;
+  r.quality.inliers = icp.inliers;
+  r.quality.inlier_ratio = icp.inlier_ratio;
+  {
+    const float tol2 = float(settings.acceptance.tolerance_m * settings.acceptance.tolerance_m);
+    std::size_t covered = 0;
+    for (const auto& p : rescoring_points) covered += score_tree.nearest(T.applyf(p)).second <= tol2;
+    r.quality.coverage = double(covered) / double(std::max<std::size_t>(1, rescoring_points.size()));
+  }
+  for (int j = 0; j < 3; ++j)
+    r.quality.scale_at_bound = r.quality.scale_at_bound || T.s(j) <= se.lo * (1 + 1e-6) || T.s(j) >= se.hi * (1 - 1e-6);
+  r.R = T.R;
+  r.scale = T.s;
+  const Eigen::Matrix3d L = T.linear();
+  r.T.topLeftCorner<3, 3>() = L;
+  r.T.topRightCorner<3, 1>() = origin + T.t - L * templ.mesh_origin;
+  r.has_pose = true;
+  const Verdict v = accept_fit(r.quality, settings.acceptance);
+  return finish(v.status, v.reason);
+}
+
+}  // namespace jishou

@@ -1,0 +1,87 @@
+// The geo-registration chain: local frame → template cloud → scale → features → SAC-IA → scaling
+// ICP → acceptance. Fits one template onto the part of a survey cloud where a component sits.
+// Deterministic for a given seed at any thread count; never reports an identity as a success.
+#pragma once
+#include <Eigen/Core>
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "engine/acceptance.hpp"
+#include "engine/cloud.hpp"
+#include "engine/features.hpp"
+#include "engine/kdtree.hpp"
+#include "engine/sac_ia.hpp"
+#include "engine/scale_estimation.hpp"
+#include "engine/scaling_icp.hpp"
+#include "library/mesh.hpp"
+
+namespace jishou {
+
+// A template prepared for registration: dense samples (the ICP target), keypoints with FPFH,
+// score points. Depends only on the mesh and these settings, so it is cached per template and density.
+struct TemplateSettings {
+  std::uint64_t seed = 1;
+  std::size_t dense_points = 0;      // ICP target samples; 0 = from `dense_spacing`, else 20000
+  double dense_spacing = 0;          // m (template units): sample spacing of the ICP target
+  double feature_voxel_fraction = 1.0 / 25;  // keypoint voxel = this × template size
+  double normal_radius_voxels = 2.5; // PCA neighbourhood cap, in voxels
+  double fpfh_radius_voxels = 5.0;   // FPFH radius, in voxels
+  std::size_t score_points = 300;    // template points scoring each SAC-IA hypothesis
+};
+
+struct TemplateModel {
+  Eigen::Vector3d mesh_origin = Eigen::Vector3d::Zero();  // full coordinates of the local frame
+  double size = 0;                        // largest bounding-box extent (template units)
+  double voxel = 0;                       // keypoint voxel (template units)
+  std::vector<Eigen::Vector3f> dense;     // ICP target (local)
+  std::unique_ptr<KdTree> dense_tree;
+  std::vector<Eigen::Vector3f> keypoints; // voxel centroids with features
+  std::vector<Fpfh> features;             // FPFH of each keypoint
+  std::vector<Eigen::Vector3f> score_points;
+  TemplateSettings settings;
+};
+
+std::shared_ptr<const TemplateModel> prepare_template(const Mesh& mesh, const TemplateSettings& settings);
+
+struct RegistrationSettings {
+  std::uint64_t seed = 1;              // drives every random choice (printed in reports)
+  double scale_prior = 1.0;            // expected template → scan scale (nominal size / mesh size)
+  ScaleSettings scale;                 // bounds relative to the prior (prior itself taken from above)
+  SacIaSettings coarse;                // distances are set from the template size unless `coarse_absolute`
+  bool coarse_absolute = false;
+  ScalingIcpSettings fine;             // bounds are set from the scale estimate unless `fine_absolute`
+  bool fine_absolute = false;
+  double aniso_bound = 0.15;           // per-axis scale within ±this of the coarse isotropic scale
+  int fine_candidates = 4;             // coarse hypotheses refined before the best is chosen
+  std::size_t fine_points = 6000;      // scan points used by the final ICP (subset)
+  AcceptanceSettings acceptance;
+  std::optional<Eigen::Vector3d> up_axis;  // template axis that stands upright in the world (+z)
+  std::size_t min_points = 10;         // fewer scan points → degenerate
+};
+
+struct StageSeconds {
+  double sampling = 0, features = 0, coarse = 0, fine = 0, total = 0;
+};
+
+struct RegistrationResult {
+  FitStatus status = FitStatus::failed;
+  std::string reason;
+  Eigen::Matrix4d T = Eigen::Matrix4d::Identity();  // template (full coordinates) → world (full), row-major use
+  Eigen::Vector3d scale = Eigen::Vector3d::Ones();  // per-axis scale s1, s2, s3
+  Eigen::Matrix3d R = Eigen::Matrix3d::Identity();
+  FitQuality quality;
+  ScaleEstimate scale_estimate;
+  int icp_iterations = 0;
+  int hypotheses = 0;
+  bool has_pose = false;                           // T is meaningful (false for degenerate/failed)
+  StageSeconds seconds;
+};
+
+// Registers a prepared template into `scan` (any origin; survey coordinates are safe).
+RegistrationResult register_template(const TemplateModel& templ, const Cloud& scan, const RegistrationSettings& settings);
+// Convenience: prepares the template with density matched to the scan, then registers.
+RegistrationResult register_template(const Mesh& mesh, const Cloud& scan, const RegistrationSettings& settings);
+
+}  // namespace jishou

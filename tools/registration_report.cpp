@@ -1,0 +1,50 @@
+#include "tools/registration_report.hpp"
+
+#include "library/error.hpp"
+
+namespace jishou::cli {
+
+nlohmann::json matrix_json(const Eigen::Matrix4d& T) {
+  nlohmann::json rows = nlohmann::json::array();
+  for (int r = 0; r < 4; ++r) rows.push_back({T(r, 0), T(r, 1), T(r, 2), T(r, 3)});
+  return rows;
+}
+
+nlohmann::json registration_json(const RegistrationResult& r) {
+  nlohmann::json j;
+  j["status"] = to_string(r.status);
+  j["reason"] = r.reason;
+  j["T"] = r.has_pose ? matrix_json(r.T) : nlohmann::json(nullptr);
+  j["scale"] = r.has_pose ? nlohmann::json{r.scale.x(), r.scale.y(), r.scale.z()} : nlohmann::json(nullptr);
+  j["rms_m"] = r.quality.rms_m;
+  j["coverage"] = r.quality.coverage;
+  j["inlier_ratio"] = r.quality.inlier_ratio;
+  j["inliers"] = r.quality.inliers;
+  j["icp_iterations"] = r.icp_iterations;
+  j["hypotheses"] = r.hypotheses;
+  j["scale_estimate"] = {{"eq1", r.scale_estimate.eq1},
+                         {"robust", r.scale_estimate.robust},
+                         {"lo", r.scale_estimate.lo},
+                         {"hi", r.scale_estimate.hi}};
+  j["stage_seconds"] = {{"sampling", r.seconds.sampling},
+                        {"features", r.seconds.features},
+                        {"coarse", r.seconds.coarse},
+                        {"fine", r.seconds.fine}};
+  j["seconds"] = r.seconds.total;
+  return j;
+}
+
+Eigen::Vector3d parse_axis(const std::string& text, const std::string& option) {
+  std::string t = text;
+  double sign = 1;
+  if (!t.empty() && (t[0] == '+' || t[0] == '-')) {
+    sign = t[0] == '-' ? -1 : 1;
+    t = t.substr(1);
+  }
+  if (t == "x") return {sign, 0, 0};
+  if (t == "y") return {0, sign, 0};
+  if (t == "z") return {0, 0, sign};
+  throw UsageError(option + ": '" + text + "' is not an axis (x, y, z, -x, -y, -z)");
+}
+
+}  // namespace jishou::cli

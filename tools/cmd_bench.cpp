@@ -1,0 +1,136 @@
+// `jishou bench CASES_DIR`: runs every registration case folder (shared/bench/FORMAT.md), prints a
+// table and a summary; scores against case.json truth when present (the estimate never reads it).
+#include <fmt/format.h>
+#include <oneapi/tbb/task_arena.h>
+
+#include <algorithm>
+#include <cmath>
+#include <iostream>
+
+#include "engine/bench_case.hpp"
+#include "engine/registration.hpp"
+#include "library/atomic_file.hpp"
+#include "library/cpus.hpp"
+#include "library/log.hpp"
+#include "tools/command_registry.hpp"
+#include "tools/registration_report.hpp"
+
+namespace jishou::cli {
+namespace {
+
+struct BenchOptions {
+  std::string dir;
+  int threads = 0;
+  std::string json_path;
+  std::string filter;
+  std::uint64_t seed = 1;
+};
+
+double median(std::vector<double> v) {
+  if (v.empty()) return 0;
+  std::sort(v.begin(), v.end());
+  const std::size_t n = v.size();
+  return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
+}
+double percentile(std::vector<double> v, double p) {
+  if (v.empty()) return 0;
+  std::sort(v.begin(), v.end());
+  return v[std::min(v.size() - 1, std::size_t(std::ceil(p * double(v.size()))) - 1)];
+}
+
+void run_bench(const BenchOptions& o) {
+  const int threads = o.threads > 0 ? o.threads : granted_cpus();
+  const auto cases = list_bench_cases(o.dir);
+  nlohmann::json out_cases = nlohmann::json::array();
+  std::vector<double> errors, secs, st_sampling, st_features, st_coarse, st_fine;
+  int scored = 0, success = 0, accepted = 0, ran = 0;
+  std::cout << fmt::format("{:<34} {:>10} {:>10} {:>8} {:>8} {:>22}\n", "case", "status", "error_mm", "ok", "seconds",
+                           "scale");
+  tbb::task_arena arena(threads);
+  for (const auto& dir : cases) {
+    const std::string name = dir.filename().string();
+    if (!o.filter.empty() && name.find(o.filter) == std::string::npos) continue;
+    const BenchCase c = load_bench_case(dir);
+    RegistrationSettings rs;
+    rs.seed = o.seed;
+    rs.acceptance.tolerance_m = c.tolerance_m;
+    RegistrationResult r;
+    arena.execute([&] { r = register_template(c.templ, c.scan, rs); });
+    ++ran;
+    nlohmann::json j = registration_json(r);
+    j["name"] = name;
+    std::string err_text = "-", ok_text = "-";
+    if (c.truth) {
+      ++scored;
+      const double e = r.has_pose ? bench_error_m(c.templ, r.T, *c.truth) : INFINITY;
+      const bool ok = e < c.tolerance_m;
+      success += ok;
+      errors.push_back(e);
+      j["error_m"] = std::isfinite(e) ? nlohmann::json(e) : nlohmann::json(nullptr);
+      j["success"] = ok;
+      err_text = std::isfinite(e) ? fmt::format("{:.2f}", e * 1000) : "none";
+      ok_text = ok ? "yes" : "NO";
+    }
+    accepted += r.status == FitStatus::accepted;
+    secs.push_back(r.seconds.total);
+    st_sampling.push_back(r.seconds.sampling);
+    st_features.push_back(r.seconds.features);
+    st_coarse.push_back(r.seconds.coarse);
+    st_fine.push_back(r.seconds.fine);
+    std::cout << fmt::format("{:<34} {:>10} {:>10} {:>8} {:>8.3f} {:>22}\n", name, to_string(r.status), err_text,
+                             ok_text, r.seconds.total,
+                             r.has_pose ? fmt::format("{:.3f} {:.3f} {:.3f}", r.scale.x(), r.scale.y(), r.scale.z())
+                                        : "-");
+    out_cases.push_back(std::move(j));
+  }
+  nlohmann::json summary = {{"cases", ran},
+                            {"threads", threads},
+                            {"seed", o.seed},
+                            {"accepted", accepted},
+                            {"median_seconds", median(secs)},
+                            {"p90_seconds", percentile(secs, 0.9)},
+                            {"total_seconds", [&] {
+                               double t = 0;
+                               for (double s : secs) t += s;
+                               return t;
+                             }()},
+                            {"median_stage_seconds",
+                             {{"sampling", median(st_sampling)},
+                              {"features", median(st_features)},
+                              {"coarse", median(st_coarse)},
+                              {"fine", median(st_fine)}}}};
+  if (scored > 0) {
+    summary["scored"] = scored;
+    summary["success"] = success;
+    summary["median_error_m"] = median(errors);
+  }
+  std::cout << fmt::format("\n{} cases, {} threads: {} accepted", ran, threads, accepted);
+  if (scored > 0)
+    std::cout << fmt::format("; success {}/{} (error < tolerance), median error {:.2f} mm", success, scored,
+                             median(errors) * 1000);
+  std::cout << fmt::format("; median {:.3f} s, p90 {:.3f} s per case\n", median(secs), percentile(secs, 0.9));
+  std::cout << fmt::format("median stage seconds: sampling {:.4f}, features {:.4f}, coarse {:.4f}, fine {:.4f}\n",
+                           median(st_sampling), median(st_features), median(st_coarse), median(st_fine));
+  if (!o.json_path.empty()) {
+    const nlohmann::json doc = {{"schema", "jishou-bench-1"}, {"cases", out_cases}, {"summary", summary}};
+    write_text_atomic(o.json_path, doc.dump(1) + "\n");
+  }
+}
+
+void setup(CLI::App& app, int&) {
+  auto opts = std::make_shared<BenchOptions>();
+  auto* sub = app.add_subcommand("bench", "Run every registration case folder of CASES_DIR and summarise");
+  sub->add_option("CASES_DIR", opts->dir, "Folder of case folders (template.ply, scan.ply, case.json)")->required();
+  sub->add_option("--threads", opts->threads, "Threads (default: the CPUs granted to the process)")
+      ->check(CLI::Range(1, 4096));
+  sub->add_option("--json", opts->json_path, "Write {cases:[…], summary:{…}} to this file");
+  sub->add_option("--filter", opts->filter, "Only cases whose name contains this text");
+  sub->add_option("--seed", opts->seed, "Random seed of the registration");
+  sub->footer(example("jishou bench ../shared/bench/cases --threads 2 --json bench.json"));
+  sub->callback([opts] { run_bench(*opts); });
+}
+
+}  // namespace
+}  // namespace jishou::cli
+
+JISHOU_REGISTER_COMMAND(300, jishou::cli::setup);

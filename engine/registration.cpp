@@ -5,10 +5,12 @@
 #include <chrono>
 #include <cmath>
 #include <fmt/format.h>
+#include <cstdlib>
 
 #include "engine/downsample.hpp"
 #include "engine/feature_match.hpp"
 #include "engine/sampling.hpp"
+#include "library/log.hpp"
 
 namespace jishou {
 
@@ -71,6 +73,7 @@ std::shared_ptr<const TemplateModel> prepare_template(const Mesh& mesh, const Te
   local.origin.setZero();
   const SampleResult sample = sample_surface(local, ss, "template");
   model->dense = sample.cloud.points;
+  model->dense_normals = sample.cloud.normals;
   model->dense_tree = std::make_unique<KdTree>(model->dense);
   model->voxel = model->size * s.feature_voxel_fraction;
   model->keypoints = voxel_downsample(model->dense, model->voxel);
@@ -84,7 +87,10 @@ std::shared_ptr<const TemplateModel> prepare_template(const Mesh& mesh, const Te
   FpfhSettings fs;
   fs.radius = s.fpfh_radius_voxels * model->voxel;
   model->features = compute_fpfh(model->keypoints, normals, key_tree, all, fs);
-  model->score_points = pick(model->dense, s.score_points, s.seed ^ 0x5C0E);
+  for (auto i : random_subset(model->dense.size(), s.score_points, s.seed ^ 0x5C0E)) {
+    model->score_points.push_back(model->dense[i]);
+    model->score_normals.push_back(sample.cloud.normals[i]);
+  }
   return model;
 }
 
@@ -159,10 +165,14 @@ RegistrationResult register_template(const TemplateModel& templ, const Cloud& sc
   fs.radius = templ.settings.fpfh_radius_voxels * voxel;
   const auto scan_features = compute_fpfh(keypoints, normals, key_tree, all, fs);
   SacIaSettings cs = settings.coarse;
+  if (std::getenv("JISHOU_NC")) cs.normal_cos = std::atof(std::getenv("JISHOU_NC"));
   const auto matches = match_features(scan_features, templ.features, 4);
   // Scoring cloud: the scan at a third of the feature voxel (bounded cost, density-independent).
   const auto score_scan = scan.size() > 20000 ? voxel_downsample(scan, voxel / 3) : scan;
   KdTree score_tree(score_scan);
+  NormalSettings score_ns;
+  score_ns.k = std::getenv("JISHOU_SK") ? std::atoi(std::getenv("JISHOU_SK")) : 30;
+  const auto score_normals = estimate_normals(score_scan, score_tree, se.centre.cast<float>(), score_ns);
   r.seconds.features = since(t_stage);
 
   // 5. Coarse: SAC-IA.
@@ -177,16 +187,32 @@ RegistrationResult register_template(const TemplateModel& templ, const Cloud& sc
     cs.scale_hi = se.hi;
     cs.keep = std::max(1, settings.fine_candidates);
     cs.up_axis = settings.up_axis;
+    cs.up_any_axis = !settings.up_axis && settings.up_any_axis;
   }
-  const SacIaResult coarse = sac_ia(templ.keypoints, keypoints, matches, templ.score_points, score_tree, cs);
+  const bool use_normals = std::getenv("JISHOU_NOSN") == nullptr;
+  const ScoreSet score_set{templ.score_points, use_normals ? std::span<const Eigen::Vector3f>(templ.score_normals) : std::span<const Eigen::Vector3f>(), &score_tree, score_normals};
+  const SacIaResult coarse = sac_ia(templ.keypoints, keypoints, matches, score_set, cs);
   r.hypotheses = coarse.evaluated;
+  log_debug("coarse: {} keypoints (scan) / {} (template), {} hypotheses, {} prerejected, inlier ratio {:.3f}{}",
+            keypoints.size(), templ.keypoints.size(), coarse.evaluated, coarse.prerejected,
+            coarse.correspondence_inliers, coarse.stopped_early ? ", stopped early" : "");
   r.seconds.coarse = since(t_stage);
   if (coarse.best.empty()) return finish(FitStatus::failed, "coarse registration found no admissible hypothesis");
+  const auto full = [&](const Similarity& T) {
+    Eigen::Matrix4d M = Eigen::Matrix4d::Identity();
+    const Eigen::Matrix3d L = T.linear();
+    M.topLeftCorner<3, 3>() = L;
+    M.topRightCorner<3, 1>() = origin + T.t - L * templ.mesh_origin;
+    return M;
+  };
+  if (settings.observer)
+    for (const Hypothesis& h : coarse.best) settings.observer("coarse", full(h.T), h.penalty);
 
   // 6. Fine: scaling ICP from the best few hypotheses, re-ranked by the Huber score.
   t_stage = Clock::now();
   const auto [tlo, thi] = bounds_of(templ.dense);
   ScalingIcpSettings fine = settings.fine;
+  std::size_t reverse_points = std::getenv("JISHOU_REV") ? std::size_t(std::atoi(std::getenv("JISHOU_REV"))) : 0;
   const auto fine_settings_for = [&](const Similarity& T) {
     ScalingIcpSettings f = fine;
     if (!settings.fine_absolute) {
@@ -195,11 +221,17 @@ RegistrationResult register_template(const TemplateModel& templ, const Cloud& sc
       f.scale_hi = Eigen::Vector3d::Constant(std::min(se.hi, c * (1 + settings.aniso_bound)));
       f.max_distance = 2 * voxel;
       f.min_distance = 0.35 * voxel;
+      f.reverse_points = reverse_points;
     }
     return f;
   };
   SacIaSettings rescoring = cs;
-  std::vector<Eigen::Vector3f> rescoring_points = pick(templ.dense, 1000, settings.seed ^ 0xF1E);
+  std::vector<Eigen::Vector3f> rescoring_points, rescoring_normals;
+  for (auto i : random_subset(templ.dense.size(), 1000, settings.seed ^ 0xF1E)) {
+    rescoring_points.push_back(templ.dense[i]);
+    rescoring_normals.push_back(templ.dense_normals[i]);
+  }
+  const ScoreSet rescore_set{rescoring_points, use_normals ? std::span<const Eigen::Vector3f>(rescoring_normals) : std::span<const Eigen::Vector3f>(), &score_tree, score_normals};
   Similarity best_T;
   double best_penalty = INFINITY;
   for (const Hypothesis& h : coarse.best) {
@@ -208,8 +240,11 @@ RegistrationResult register_template(const TemplateModel& templ, const Cloud& sc
     const auto sub = pick(crop, 1500, settings.seed ^ h.index);
     ScalingIcpSettings f = fine_settings_for(h.T);
     f.max_iterations = 25;
-    const ScalingIcpResult icp = scaling_icp(templ.dense, *templ.dense_tree, sub, h.T, f);
-    const Hypothesis scored = score_pose(icp.T, rescoring_points, score_tree, rescoring);
+    f.isotropic = std::getenv("JISHOU_ISO1") != nullptr;
+    const KdTree sub_tree(sub);
+    const ScalingIcpResult icp = scaling_icp(templ.dense, *templ.dense_tree, sub, h.T, f, &sub_tree);
+    const Hypothesis scored = score_pose(icp.T, rescore_set, rescoring);
+    if (settings.observer) settings.observer("refined", full(icp.T), scored.penalty);
     if (scored.penalty < best_penalty) {
       best_penalty = scored.penalty;
       best_T = icp.T;
@@ -219,7 +254,14 @@ RegistrationResult register_template(const TemplateModel& templ, const Cloud& sc
   const auto crop = crop_to_template(scan, best_T, tlo, thi, 0.05 * templ.size * s0);
   const auto sub = pick(crop, settings.fine_points, settings.seed ^ 0xF17E);
   ScalingIcpSettings f = fine_settings_for(best_T);
-  const ScalingIcpResult icp = scaling_icp(templ.dense, *templ.dense_tree, sub, best_T, f);
+  const KdTree sub_tree(sub);
+  if (std::getenv("JISHOU_ISO2")) {
+    ScalingIcpSettings fi = f;
+    fi.isotropic = true;
+    best_T = scaling_icp(templ.dense, *templ.dense_tree, sub, best_T, fi, &sub_tree).T;
+    f.max_distance = 3 * f.min_distance;
+  }
+  const ScalingIcpResult icp = scaling_icp(templ.dense, *templ.dense_tree, sub, best_T, f, &sub_tree);
   r.icp_iterations = icp.iterations;
   r.seconds.fine = since(t_stage);
 
@@ -238,10 +280,9 @@ RegistrationResult register_template(const TemplateModel& templ, const Cloud& sc
     r.quality.scale_at_bound = r.quality.scale_at_bound || T.s(j) <= se.lo * (1 + 1e-6) || T.s(j) >= se.hi * (1 - 1e-6);
   r.R = T.R;
   r.scale = T.s;
-  const Eigen::Matrix3d L = T.linear();
-  r.T.topLeftCorner<3, 3>() = L;
-  r.T.topRightCorner<3, 1>() = origin + T.t - L * templ.mesh_origin;
+  r.T = full(T);
   r.has_pose = true;
+  if (settings.observer) settings.observer("final", r.T, icp.rms);
   const Verdict v = accept_fit(r.quality, settings.acceptance);
   return finish(v.status, v.reason);
 }

@@ -3,6 +3,7 @@
 // Deterministic for a given seed at any thread count; never reports an identity as a success.
 #pragma once
 #include <Eigen/Core>
+#include <functional>
 #include <memory>
 #include <optional>
 #include <string>
@@ -36,10 +37,12 @@ struct TemplateModel {
   double size = 0;                        // largest bounding-box extent (template units)
   double voxel = 0;                       // keypoint voxel (template units)
   std::vector<Eigen::Vector3f> dense;     // ICP target (local)
+  std::vector<Eigen::Vector3f> dense_normals;  // their face normals
   std::unique_ptr<KdTree> dense_tree;
   std::vector<Eigen::Vector3f> keypoints; // voxel centroids with features
   std::vector<Fpfh> features;             // FPFH of each keypoint
   std::vector<Eigen::Vector3f> score_points;
+  std::vector<Eigen::Vector3f> score_normals;  // face normals of the score points
   TemplateSettings settings;
 };
 
@@ -58,7 +61,11 @@ struct RegistrationSettings {
   std::size_t fine_points = 6000;      // scan points used by the final ICP (subset)
   AcceptanceSettings acceptance;
   std::optional<Eigen::Vector3d> up_axis;  // template axis that stands upright in the world (+z)
+  bool up_any_axis = false;            // without up_axis: some template axis stands upright (axis-aligned model)
   std::size_t min_points = 10;         // fewer scan points → degenerate
+  // Diagnostics only: called with (stage, T template → world in full coordinates, score) for each
+  // coarse hypothesis kept ("coarse"), each refined candidate ("refined") and the result ("final").
+  std::function<void(const char* stage, const Eigen::Matrix4d& T, double score)> observer;
 };
 
 struct StageSeconds {

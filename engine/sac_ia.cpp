@@ -20,19 +20,21 @@ struct Scored {
 };
 
 // Penalty sum with early exit once it exceeds `bound` (the best so far, fixed for the batch).
-double penalty_sum(const Similarity& T, std::span<const Eigen::Vector3f> pts, const KdTree& tree,
-                   const SacIaSettings& s, double bound, std::size_t* agree) {
+double penalty_sum(const Similarity& T, const ScoreSet& set, const SacIaSettings& s, double bound, std::size_t* agree) {
   const Eigen::Matrix3f L = T.linear().cast<float>();
+  const Eigen::Matrix3f Rn = T.R.cast<float>();  // normals: rotation only (scale ±15 % barely tilts them)
   const Eigen::Vector3f t = T.t.cast<float>();
   const float cap = float(s.penalty_cap);
   const float in2 = float(s.inlier_distance * s.inlier_distance);
+  const bool use_normals = !set.normals.empty() && !set.scan_normals.empty();
+  const float ncos = float(s.normal_cos);
   double sum = 0;
   std::size_t a = 0;
-  for (const auto& p : pts) {
-    const auto [j, d2] = tree.nearest(L * p + t);
-    (void)j;
-    if (d2 <= in2) ++a;
-    sum += huber(std::min(std::sqrt(d2), cap), s.huber_delta);
+  for (std::size_t i = 0; i < set.points.size(); ++i) {
+    const auto [j, d2] = set.scan_tree->nearest(L * set.points[i] + t);
+    const bool facing = !use_normals || std::abs((Rn * set.normals[i]).dot(set.scan_normals[j])) >= ncos;
+    if (facing && d2 <= in2) ++a;
+    sum += huber(facing ? std::min(std::sqrt(d2), cap) : cap, s.huber_delta);
     if (sum > bound) {
       if (agree) *agree = a;
       return sum;
@@ -48,21 +50,20 @@ bool same_pose(const Similarity& a, const Similarity& b, double size) {
 
 }  // namespace
 
-Hypothesis score_pose(const Similarity& T, std::span<const Eigen::Vector3f> score_points, const KdTree& scan_tree,
-                      const SacIaSettings& settings) {
+Hypothesis score_pose(const Similarity& T, const ScoreSet& score, const SacIaSettings& settings) {
   Hypothesis h;
   h.T = T;
   std::size_t agree = 0;
-  const double sum = penalty_sum(T, score_points, scan_tree, settings, INFINITY, &agree);
-  const double n = double(std::max<std::size_t>(1, score_points.size()));
+  const double sum = penalty_sum(T, score, settings, INFINITY, &agree);
+  const double n = double(std::max<std::size_t>(1, score.points.size()));
   h.penalty = sum / n;
   h.agreement = double(agree) / n;
   return h;
 }
 
 SacIaResult sac_ia(std::span<const Eigen::Vector3f> templ_points, std::span<const Eigen::Vector3f> scan_keypoints,
-                   const FeatureMatches& matches, std::span<const Eigen::Vector3f> score_points,
-                   const KdTree& scan_tree, const SacIaSettings& s) {
+                   const FeatureMatches& matches, const ScoreSet& score, const SacIaSettings& s) {
+  const auto score_points = score.points;
   SacIaResult result;
   const std::size_t nq = scan_keypoints.size();
   const std::size_t k = matches.k;
@@ -126,8 +127,13 @@ SacIaResult sac_ia(std::span<const Eigen::Vector3f> templ_points, std::span<cons
       out.prerejected = true;
       return out;
     }
+    // Row 2 of R holds the world-z components of the template axes.
+    if (s.up_any_axis && T.R.row(2).cwiseAbs().maxCoeff() < cos_tilt) {
+      out.prerejected = true;
+      return out;
+    }
     std::size_t agree = 0;
-    const double sum = penalty_sum(T, score_points, scan_tree, s, bound, &agree);
+    const double sum = penalty_sum(T, score, s, bound, &agree);
     out.valid = sum <= bound;
     out.h.T = T;
     out.h.penalty = sum / n_score;

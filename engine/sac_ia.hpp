@@ -20,7 +20,7 @@ class KdTree;
 struct SacIaSettings {
   std::uint64_t seed = 1;          // the random stream (printed in reports)
   int min_hypotheses = 1000;       // never stop before this many
-  int max_hypotheses = 30000;      // iteration cap
+  int max_hypotheses = 200000;     // iteration cap (drawn; most are prerejected cheaply)
   int batch = 512;                 // hypotheses evaluated in parallel between stop checks
   double confidence = 0.999;       // early stop when P(missed an all-inlier sample) < 1 − confidence
   double min_sample_distance = 0.05;  // m: scan samples of one hypothesis at least this far apart
@@ -30,8 +30,10 @@ struct SacIaSettings {
   double huber_delta = 0.01;       // m: δ of the Huber penalty
   double penalty_cap = 0.05;       // m: distances are capped here (parts the scan never saw)
   double inlier_distance = 0.01;   // m: a correspondence agrees with a pose within this distance
+  double normal_cos = 0.7;         // with normals: a nearest scan point counts only if |n_t·n_s| ≥ this
   std::optional<Eigen::Vector3d> up_axis;  // template axis that must map near world +z (up prior)
-  double max_tilt_deg = 20;        // with up_axis: the largest accepted tilt
+  bool up_any_axis = false;        // weaker prior: SOME template axis (±x, ±y, ±z) maps near world ±z
+  double max_tilt_deg = 12;        // with an up prior: the largest accepted tilt
   int keep = 5;                    // best distinct hypotheses returned
 };
 
@@ -50,14 +52,21 @@ struct SacIaResult {
   bool stopped_early = false;        // met the confidence before the cap
 };
 
+// What a pose is scored on: template points (and normals) looked up in the scan. With normals on
+// both sides, a template point whose nearest scan point has a normal at more than
+// acos(normal_cos) counts as unsupported (capped): a template sunk into a roof plane scores badly.
+struct ScoreSet {
+  std::span<const Eigen::Vector3f> points;        // template frame
+  std::span<const Eigen::Vector3f> normals;       // template frame, or empty
+  const KdTree* scan_tree = nullptr;              // scan local frame
+  std::span<const Eigen::Vector3f> scan_normals;  // one per scan_tree point, or empty
+};
+
 // templ_points[i] has descriptor matched by `matches` for scan keypoint q (scan_keypoints[q]).
-// Scores transform `score_points` (template frame) and look up `scan_tree` (scan local frame).
 SacIaResult sac_ia(std::span<const Eigen::Vector3f> templ_points, std::span<const Eigen::Vector3f> scan_keypoints,
-                   const FeatureMatches& matches, std::span<const Eigen::Vector3f> score_points,
-                   const KdTree& scan_tree, const SacIaSettings& settings);
+                   const FeatureMatches& matches, const ScoreSet& score, const SacIaSettings& settings);
 
 // Mean Huber penalty and agreement of a pose (the score SAC-IA uses), for re-ranking after ICP.
-Hypothesis score_pose(const Similarity& T, std::span<const Eigen::Vector3f> score_points, const KdTree& scan_tree,
-                      const SacIaSettings& settings);
+Hypothesis score_pose(const Similarity& T, const ScoreSet& score, const SacIaSettings& settings);
 
 }  // namespace jishou

@@ -73,7 +73,7 @@ Similarity solve_scaled_pairs(std::span<const Eigen::Vector3d> p, std::span<cons
 
 ScalingIcpResult scaling_icp(std::span<const Eigen::Vector3f> templ, const KdTree& templ_tree,
                              std::span<const Eigen::Vector3f> scan, const Similarity& init,
-                             const ScalingIcpSettings& settings) {
+                             const ScalingIcpSettings& settings, const KdTree* scan_tree) {
   ScalingIcpResult result;
   result.T = init;
   const std::size_t n = scan.size();
@@ -83,6 +83,14 @@ ScalingIcpResult scaling_icp(std::span<const Eigen::Vector3f> templ, const KdTre
   std::vector<Eigen::Vector3d> P, Q;
   P.reserve(n);
   Q.reserve(n);
+  // Reverse direction: an evenly strided subset of the template, matched into the scan.
+  std::vector<std::uint32_t> rev;
+  if (scan_tree && settings.reverse_points > 0 && !templ.empty()) {
+    const std::size_t m = std::min(settings.reverse_points, templ.size());
+    for (std::size_t i = 0; i < m; ++i) rev.push_back(std::uint32_t(i * templ.size() / m));
+  }
+  std::vector<std::uint32_t> rmatch(rev.size());
+  std::vector<float> rdist(rev.size());
   double cutoff = settings.max_distance;
   Similarity T = init;
   Eigen::Vector3f lo = templ[0], hi = templ[0];
@@ -104,6 +112,16 @@ ScalingIcpResult scaling_icp(std::span<const Eigen::Vector3f> templ, const KdTre
         dist[i] = float((L * templ[j].cast<double>() + T.t - q).norm());
       }
     });
+    if (!rev.empty()) {
+      tbb::parallel_for(tbb::blocked_range<std::size_t>(0, rev.size(), 512), [&](const auto& r) {
+        for (std::size_t i = r.begin(); i != r.end(); ++i) {
+          const Eigen::Vector3d w = L * templ[rev[i]].cast<double>() + T.t;
+          const auto [j, d2] = scan_tree->nearest(w.cast<float>());
+          rmatch[i] = j;
+          rdist[i] = float((scan[j].cast<double>() - w).norm());
+        }
+      });
+    }
     P.clear();
     Q.clear();
     double sq = 0;
@@ -113,6 +131,14 @@ ScalingIcpResult scaling_icp(std::span<const Eigen::Vector3f> templ, const KdTre
       Q.push_back(scan[i].cast<double>());
       sq += double(dist[i]) * dist[i];
     }
+    const std::size_t forward_pairs = P.size();
+    for (std::size_t i = 0; i < rev.size(); ++i) {
+      if (rdist[i] > cutoff) continue;
+      P.push_back(templ[rev[i]].cast<double>());
+      Q.push_back(scan[rmatch[i]].cast<double>());
+      sq += double(rdist[i]) * rdist[i];
+    }
+    (void)forward_pairs;
     result.iterations = iter + 1;
     if (P.size() < 3) break;
     const double rms = std::sqrt(sq / double(P.size()));

@@ -22,6 +22,7 @@ struct ScalingIcpSettings {
   double min_distance = 0.004;      // m: the cut-off never shrinks below this (≈ 3 σ of scan noise)
   double cutoff_rms_factor = 3.0;   // next cut-off = max(min_distance, factor · inlier RMS)
   int inner_iterations = 8;         // R/S alternations per correspondence update
+  std::size_t reverse_points = 0;   // also match this many template points to the scan (symmetric ICP; needs the scan tree)
 };
 
 struct ScalingIcpResult {
@@ -43,8 +44,10 @@ Similarity solve_scaled_pairs(std::span<const Eigen::Vector3d> p, std::span<cons
 // ICP from scan points to the template: each scan point q is matched to its nearest template
 // point (searched in the template frame through T⁻¹), pairs beyond the cut-off are trimmed.
 // `templ` and `scan` are local coordinates; `templ_tree` indexes `templ`. Thread-safe, deterministic.
+// With settings.reverse_points > 0 and `scan_tree` (indexing `scan`), template points are also
+// matched to their nearest scan point (both directions trimmed by the same cut-off).
 ScalingIcpResult scaling_icp(std::span<const Eigen::Vector3f> templ, const KdTree& templ_tree,
                              std::span<const Eigen::Vector3f> scan, const Similarity& init,
-                             const ScalingIcpSettings& settings);
+                             const ScalingIcpSettings& settings, const KdTree* scan_tree = nullptr);
 
 }  // namespace jishou

@@ -24,6 +24,7 @@ struct BenchOptions {
   std::string json_path;
   std::string filter;
   std::uint64_t seed = 1;
+  bool diagnose = false;
 };
 
 double median(std::vector<double> v) {
@@ -54,6 +55,12 @@ void run_bench(const BenchOptions& o) {
     RegistrationSettings rs;
     rs.seed = o.seed;
     rs.acceptance.tolerance_m = c.tolerance_m;
+    rs.up_any_axis = std::getenv("JISHOU_ANY") != nullptr;
+    if (o.diagnose && c.truth)
+      rs.observer = [&](const char* stage, const Eigen::Matrix4d& T, double score) {
+        log_info("{} {:<8} error {:8.2f} mm  score {:.3g}", name, stage, bench_error_m(c.templ, T, *c.truth) * 1000,
+                 score);
+      };
     RegistrationResult r;
     arena.execute([&] { r = register_template(c.templ, c.scan, rs); });
     ++ran;
@@ -126,6 +133,7 @@ void setup(CLI::App& app, int&) {
   sub->add_option("--json", opts->json_path, "Write {cases:[…], summary:{…}} to this file");
   sub->add_option("--filter", opts->filter, "Only cases whose name contains this text");
   sub->add_option("--seed", opts->seed, "Random seed of the registration");
+  sub->add_flag("--diagnose", opts->diagnose, "Log the error of every intermediate pose against the truth (stderr)");
   sub->footer(example("jishou bench ../shared/bench/cases --threads 2 --json bench.json"));
   sub->callback([opts] { run_bench(*opts); });
 }

@@ -69,7 +69,7 @@ std::string slurp(const fs::path& path) {
 
 // Drops non-finite points, puts the origin at the centre of the double bounding box and
 // stores float32 offsets from it.
-Cloud to_cloud(RawCloud&& raw, CloudFileInfo* info) {
+Cloud to_cloud(RawCloud&& raw, const std::string& name, CloudFileInfo* info) {
   const std::size_t n = raw.positions.size();
   const bool with_normals = raw.normals.size() == n && n > 0;
   Eigen::Vector3d lo = Eigen::Vector3d::Constant(std::numeric_limits<double>::infinity());
@@ -82,7 +82,13 @@ Cloud to_cloud(RawCloud&& raw, CloudFileInfo* info) {
     ++finite;
   }
   Cloud cloud;
-  if (finite > 0) cloud.origin = 0.5 * (lo + hi);
+  if (finite > 0) {
+    cloud.origin = 0.5 * lo + 0.5 * hi;  // halves first: no overflow near the double range
+    // float32 local coordinates must stay finite (and a survey is never 1e30 m wide).
+    if (!(0.5 * hi - 0.5 * lo).allFinite() || (0.5 * hi - 0.5 * lo).maxCoeff() > 1e30)
+      throw DataError(name + ": " + fmt::format("coordinates span [{}, {}] x [{}, {}] x [{}, {}], too large for a cloud",
+                                                lo.x(), hi.x(), lo.y(), hi.y(), lo.z(), hi.z()));
+  }
   cloud.points.reserve(finite);
   if (with_normals) cloud.normals.reserve(finite);
   for (std::size_t i = 0; i < n; ++i) {
@@ -131,7 +137,7 @@ Cloud read_cloud_bytes(const std::string& bytes, const std::string& name, const 
   else if (fmt_name == "e57") unsupported(name, "E57");
   else throw UsageError(fmt::format("{}: unknown cloud format '{}' (ply, pcd, xyz, pts, las)", name, fmt_name));
   if (info) info->format = fmt_name;
-  return to_cloud(std::move(raw), info);
+  return to_cloud(std::move(raw), name, info);
 }
 
 Cloud read_cloud(const fs::path& path, CloudFileInfo* info) {

@@ -298,7 +298,7 @@ struct AsciiIn {
 template <class In>
 std::uint64_t list_count(In& in, const Property& prop) {
   const double v = in.scalar(prop.count_type);
-  if (!(v >= 0.0) || v != std::floor(v))
+  if (!(v >= 0.0 && v <= 9007199254740992.0) || v != std::floor(v))  // non-negative integer below 2^53
     in.where.fail_here(fmt::format("bad list count {} for '{}'", v, prop.name));
   const std::uint64_t n = std::uint64_t(v);
   // Ascii: the last item needs no trailing separator, hence the +1.

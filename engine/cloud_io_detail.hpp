@@ -3,6 +3,7 @@
 #pragma once
 #include <Eigen/Core>
 #include <string>
+#include <string_view>
 #include <vector>
 
 namespace jishou::cloud_io_detail {
@@ -14,10 +15,10 @@ struct RawCloud {
   std::string coord_type;
 };
 
-// Each throws DataError("NAME: problem").
-RawCloud read_pcd(const std::string& bytes, const std::string& name);
-RawCloud read_las(const std::string& bytes, const std::string& name);
-RawCloud read_text(const std::string& bytes, const std::string& name, bool pts);
+// Each reads a whole file held in memory and throws DataError("NAME: problem").
+RawCloud read_pcd(std::string_view bytes, const std::string& name);
+RawCloud read_las(std::string_view bytes, const std::string& name);
+RawCloud read_text(std::string_view bytes, const std::string& name, bool pts);
 
 // Decompresses LZF (liblzf format) into exactly `out_size` bytes; throws DataError naming `name`
 // on any malformed or out-of-bounds stream.

@@ -51,7 +51,7 @@ std::vector<std::string> dimensions(unsigned format, std::size_t record_length) 
 
 }  // namespace
 
-RawCloud read_las(const std::string& bytes, const std::string& name) {
+RawCloud read_las(std::string_view bytes, const std::string& name) {
   const auto* b = reinterpret_cast<const unsigned char*>(bytes.data());
   const std::size_t size = bytes.size();
   if (size < 4 || std::memcmp(b, "LASF", 4) != 0) fail(name, "not a LAS file (no 'LASF' signature)");

@@ -78,7 +78,7 @@ struct PcdHeader {
   std::size_t header_lines = 0;
 };
 
-PcdHeader parse_header(const std::string& bytes, const std::string& name) {
+PcdHeader parse_header(std::string_view bytes, const std::string& name) {
   if (bytes.empty()) fail(name, "empty file (not a PCD file)");
   PcdHeader h;
   std::vector<std::string_view> sizes, types, counts;
@@ -86,7 +86,7 @@ PcdHeader parse_header(const std::string& bytes, const std::string& name) {
   std::size_t pos = 0, line_no = 0;
   while (pos < bytes.size() && !have_data) {
     std::size_t nl = bytes.find('\n', pos);
-    if (nl == std::string::npos) nl = bytes.size();
+    if (nl == std::string_view::npos) nl = bytes.size();
     const std::string_view line(bytes.data() + pos, nl - pos);
     pos = std::min(nl + 1, bytes.size());
     ++line_no;
@@ -251,7 +251,7 @@ std::string lzf_decompress(const unsigned char* in, std::size_t in_size, std::si
   return out;
 }
 
-RawCloud read_pcd(const std::string& bytes, const std::string& name) {
+RawCloud read_pcd(std::string_view bytes, const std::string& name) {
   const PcdHeader h = parse_header(bytes, name);
   int ix = -1, iy = -1, iz = -1, inx = -1, iny = -1, inz = -1;
   RawCloud raw;
@@ -286,7 +286,7 @@ RawCloud read_pcd(const std::string& bytes, const std::string& name) {
     std::vector<double> vals(h.values_per_point);
     while (pos < bytes.size()) {
       std::size_t nl = bytes.find('\n', pos);
-      if (nl == std::string::npos) nl = bytes.size();
+      if (nl == std::string_view::npos) nl = bytes.size();
       const std::string_view line(bytes.data() + pos, nl - pos);
       pos = std::min(nl + 1, bytes.size());
       ++line_no;

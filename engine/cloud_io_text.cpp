@@ -51,7 +51,7 @@ std::optional<double> number(std::string_view w) {
 
 }  // namespace
 
-RawCloud read_text(const std::string& bytes, const std::string& name, bool pts) {
+RawCloud read_text(std::string_view bytes, const std::string& name, bool pts) {
   RawCloud raw;
   raw.coord_type = "text";
   std::size_t pos = 0, line_no = 0, columns = 0;
@@ -61,7 +61,7 @@ RawCloud read_text(const std::string& bytes, const std::string& name, bool pts) 
   raw.positions.reserve(bytes.size() / 24);  // a short xyz line has about 24 bytes
   while (pos < bytes.size()) {
     std::size_t nl = bytes.find('\n', pos);
-    if (nl == std::string::npos) nl = bytes.size();
+    if (nl == std::string_view::npos) nl = bytes.size();
     const std::string_view line(bytes.data() + pos, nl - pos);
     pos = nl + 1;
     ++line_no;

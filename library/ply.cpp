@@ -115,7 +115,7 @@ std::string printable(std::string_view s) {
   return out;
 }
 
-Header parse_header(const std::string& bytes, const std::string& name) {
+Header parse_header(std::string_view bytes, const std::string& name) {
   if (bytes.empty()) fail(name, "empty file (not a PLY file)");
   Header h;
   std::size_t pos = 0;
@@ -123,7 +123,7 @@ Header parse_header(const std::string& bytes, const std::string& name) {
   auto next_line = [&]() -> std::optional<std::string_view> {
     if (pos >= bytes.size()) return std::nullopt;
     std::size_t nl = bytes.find('\n', pos);
-    if (nl == std::string::npos) nl = bytes.size();
+    if (nl == std::string_view::npos) nl = bytes.size();
     std::string_view line(bytes.data() + pos, nl - pos);
     pos = nl < bytes.size() ? nl + 1 : nl;
     ++line_no;
@@ -343,21 +343,47 @@ void skip_element(In& in, const Element& e) {
     }
 }
 
-// Fast path: binary vertex rows of fixed size with x, y, z of one type T.
-template <typename T, bool Swap>
-void decode_xyz_fixed(const unsigned char* base, std::size_t stride, std::uint64_t count, std::size_t ox,
-                      std::size_t oy, std::size_t oz, std::vector<Eigen::Vector3d>& out) {
-  out.resize(count);
-  Eigen::Vector3d* dst = out.data();
+// Float-local output (read_ply_local_bytes): bounds of the finite rows, origin, float offsets.
+struct LocalOut {
+  Eigen::Vector3d lo = Eigen::Vector3d::Constant(std::numeric_limits<double>::infinity());
+  Eigen::Vector3d hi = -Eigen::Vector3d::Constant(std::numeric_limits<double>::infinity());
+  std::size_t finite = 0;
+  std::vector<Eigen::Vector3f>* local = nullptr;
+  Eigen::Vector3d* origin = nullptr;
+  void add(double x, double y, double z) {
+    if (!std::isfinite(x) || !std::isfinite(y) || !std::isfinite(z)) return;
+    const Eigen::Vector3d p(x, y, z);
+    lo = lo.cwiseMin(p);
+    hi = hi.cwiseMax(p);
+    ++finite;
+  }
+  void set_origin() { *origin = finite > 0 ? Eigen::Vector3d(0.5 * lo + 0.5 * hi) : Eigen::Vector3d::Zero(); }
+};
+
+// Calls f(row, x, y, z) for every fixed-size binary vertex row; one loop per type of x/y/z.
+template <typename T, bool Swap, class F>
+void each_xyz_typed(const unsigned char* base, std::size_t stride, std::uint64_t count, const std::size_t* o, F&& f) {
   for (std::uint64_t r = 0; r < count; ++r) {
     const unsigned char* row = base + r * stride;
-    dst[r] = Eigen::Vector3d(double(load<T, Swap>(row + ox)), double(load<T, Swap>(row + oy)),
-                             double(load<T, Swap>(row + oz)));
+    f(r, double(load<T, Swap>(row + o[0])), double(load<T, Swap>(row + o[1])), double(load<T, Swap>(row + o[2])));
+  }
+}
+template <bool Swap, class F>
+void each_xyz(const unsigned char* base, std::size_t stride, std::uint64_t count, const Scalar* t, const std::size_t* o,
+              F&& f) {
+  const bool same = t[0] == t[1] && t[1] == t[2];
+  if (same && t[0] == Scalar::f32) return each_xyz_typed<float, Swap>(base, stride, count, o, f);
+  if (same && t[0] == Scalar::f64) return each_xyz_typed<double, Swap>(base, stride, count, o, f);
+  for (std::uint64_t r = 0; r < count; ++r) {
+    const unsigned char* row = base + r * stride;
+    f(r, decode<Swap>(row + o[0], t[0]), decode<Swap>(row + o[1], t[1]), decode<Swap>(row + o[2], t[2]));
   }
 }
 
+// Binary vertex rows of fixed size: decoded straight from the bytes, in double or float-local form.
 template <bool Swap>
-void read_vertices_fixed(BinaryIn<Swap>& in, const Element& e, const std::array<int, 6>& idx, PlyData& out) {
+void read_vertices_fixed(BinaryIn<Swap>& in, const Element& e, const std::array<int, 6>& idx, PlyData& out,
+                         LocalOut* local) {
   std::vector<std::size_t> offset(e.props.size());
   std::size_t stride = 0;
   for (std::size_t i = 0; i < e.props.size(); ++i) {
@@ -365,39 +391,52 @@ void read_vertices_fixed(BinaryIn<Swap>& in, const Element& e, const std::array<
     stride += scalar_size(e.props[i].type);
   }
   const unsigned char* base = in.p;
-  const Scalar tx = e.props[std::size_t(idx[0])].type;
-  const bool same = e.props[std::size_t(idx[1])].type == tx && e.props[std::size_t(idx[2])].type == tx;
-  const std::size_t ox = offset[std::size_t(idx[0])], oy = offset[std::size_t(idx[1])],
-                    oz = offset[std::size_t(idx[2])];
-  if (same && tx == Scalar::f32) {
-    decode_xyz_fixed<float, Swap>(base, stride, e.count, ox, oy, oz, out.positions);
-  } else if (same && tx == Scalar::f64) {
-    decode_xyz_fixed<double, Swap>(base, stride, e.count, ox, oy, oz, out.positions);
-  } else {
-    const Scalar ty = e.props[std::size_t(idx[1])].type, tz = e.props[std::size_t(idx[2])].type;
+  const std::size_t o[3] = {offset[std::size_t(idx[0])], offset[std::size_t(idx[1])], offset[std::size_t(idx[2])]};
+  const Scalar t[3] = {e.props[std::size_t(idx[0])].type, e.props[std::size_t(idx[1])].type,
+                       e.props[std::size_t(idx[2])].type};
+  if (!local) {
     out.positions.resize(e.count);
-    for (std::uint64_t r = 0; r < e.count; ++r) {
-      const unsigned char* row = base + r * stride;
-      out.positions[r] = Eigen::Vector3d(decode<Swap>(row + ox, tx), decode<Swap>(row + oy, ty),
-                                         decode<Swap>(row + oz, tz));
-    }
+    Eigen::Vector3d* dst = out.positions.data();
+    each_xyz<Swap>(base, stride, e.count, t, o, [dst](std::uint64_t r, double x, double y, double z) {
+      dst[r] = Eigen::Vector3d(x, y, z);
+    });
+  } else {
+    // Two passes over the bytes: bounds in double, then float offsets from the centre.
+    each_xyz<Swap>(base, stride, e.count, t, o, [local](std::uint64_t, double x, double y, double z) {
+      local->add(x, y, z);
+    });
+    local->set_origin();
+    local->local->resize(e.count);
+    Eigen::Vector3f* dst = local->local->data();
+    const double cx = local->origin->x(), cy = local->origin->y(), cz = local->origin->z();
+    each_xyz<Swap>(base, stride, e.count, t, o, [=](std::uint64_t r, double x, double y, double z) {
+      dst[r] = Eigen::Vector3f(float(x - cx), float(y - cy), float(z - cz));
+    });
   }
   if (idx[3] >= 0) {
     out.normals.resize(e.count);
-    const std::size_t o[3] = {offset[std::size_t(idx[3])], offset[std::size_t(idx[4])], offset[std::size_t(idx[5])]};
-    const Scalar t[3] = {e.props[std::size_t(idx[3])].type, e.props[std::size_t(idx[4])].type,
-                         e.props[std::size_t(idx[5])].type};
-    for (std::uint64_t r = 0; r < e.count; ++r) {
-      const unsigned char* row = base + r * stride;
-      out.normals[r] = Eigen::Vector3f(float(decode<Swap>(row + o[0], t[0])), float(decode<Swap>(row + o[1], t[1])),
-                                       float(decode<Swap>(row + o[2], t[2])));
-    }
+    const std::size_t on[3] = {offset[std::size_t(idx[3])], offset[std::size_t(idx[4])], offset[std::size_t(idx[5])]};
+    const Scalar tn[3] = {e.props[std::size_t(idx[3])].type, e.props[std::size_t(idx[4])].type,
+                          e.props[std::size_t(idx[5])].type};
+    Eigen::Vector3f* dst = out.normals.data();
+    each_xyz<Swap>(base, stride, e.count, tn, on, [dst](std::uint64_t r, double x, double y, double z) {
+      dst[r] = Eigen::Vector3f(float(x), float(y), float(z));
+    });
   }
   in.p += e.count * stride;
 }
 
+// Converts decoded double positions to the float-local form and frees them.
+void positions_to_local(std::vector<Eigen::Vector3d>& positions, LocalOut& local) {
+  for (const auto& p : positions) local.add(p.x(), p.y(), p.z());
+  local.set_origin();
+  local.local->resize(positions.size());
+  for (std::size_t i = 0; i < positions.size(); ++i) (*local.local)[i] = (positions[i] - *local.origin).cast<float>();
+  std::vector<Eigen::Vector3d>().swap(positions);
+}
+
 template <class In>
-void read_vertices(In& in, const Element& e, PlyData& out) {
+void read_vertices(In& in, const Element& e, PlyData& out, LocalOut* local) {
   std::array<int, 6> idx = {find_prop(e, "x"), find_prop(e, "y"), find_prop(e, "z"),
                             find_prop(e, "nx"), find_prop(e, "ny"), find_prop(e, "nz")};
   if (idx[0] < 0 || idx[1] < 0 || idx[2] < 0) fail(*in.where.name, "PLY vertex element lacks x, y or z");
@@ -409,7 +448,7 @@ void read_vertices(In& in, const Element& e, PlyData& out) {
   out.position_type = scalar_name(e.props[std::size_t(idx[0])].type);
   if constexpr (!In::ascii) {
     if (fixed_stride(e)) {
-      read_vertices_fixed(in, e, idx, out);
+      read_vertices_fixed(in, e, idx, out, local);
       return;
     }
   }
@@ -427,6 +466,7 @@ void read_vertices(In& in, const Element& e, PlyData& out) {
       out.normals.emplace_back(float(row[std::size_t(idx[3])]), float(row[std::size_t(idx[4])]),
                                float(row[std::size_t(idx[5])]));
   }
+  if (local) positions_to_local(out.positions, *local);
 }
 
 template <class In>
@@ -460,7 +500,7 @@ void read_faces(In& in, const Element& e, int list_index, std::uint64_t vertex_c
 }
 
 template <class In>
-void read_body(In& in, const Header& h, PlyData& out) {
+void read_body(In& in, const Header& h, PlyData& out, LocalOut* local) {
   const Element* vertex = nullptr;
   for (const auto& e : h.elements) {
     if (e.name == "vertex") {
@@ -482,7 +522,7 @@ void read_body(In& in, const Header& h, PlyData& out) {
       fail(*in.where.name, fmt::format("PLY header declares {} '{}' rows but only {} bytes of data remain",
                                        e.count, e.name, in.remaining()));
     if (&e == vertex) {
-      read_vertices(in, e, out);
+      read_vertices(in, e, out, local);
       continue;
     }
     int list_index = -1;
@@ -532,9 +572,8 @@ void put_le(std::string& buf, T v) {
   buf.append(b, sizeof(U));
 }
 
-}  // namespace
-
-PlyData read_ply_bytes(const std::string& bytes, const std::string& name) {
+// The reader proper, on a view of the bytes; `local` selects the float-local vertex form.
+PlyData read_ply_view(std::string_view bytes, const std::string& name, LocalOut* local) {
   const Header h = parse_header(bytes, name);
   PlyData out;
   out.format = h.format_name;
@@ -546,15 +585,35 @@ PlyData read_ply_bytes(const std::string& bytes, const std::string& name) {
   constexpr bool little = std::endian::native == std::endian::little;
   if (h.format == Format::ascii) {
     AsciiIn in{body, end, where};
-    read_body(in, h, out);
+    read_body(in, h, out, local);
   } else if ((h.format == Format::binary_le) == little) {
     BinaryIn<false> in{ubody, uend, where};
-    read_body(in, h, out);
+    read_body(in, h, out, local);
   } else {
     BinaryIn<true> in{ubody, uend, where};
-    read_body(in, h, out);
+    read_body(in, h, out, local);
   }
   return out;
+}
+
+}  // namespace
+
+PlyData read_ply_bytes(const std::string& bytes, const std::string& name) {
+  return read_ply_view(bytes, name, nullptr);
+}
+
+PlyLocalData read_ply_local_bytes(std::string_view bytes, const std::string& name) {
+  PlyLocalData r;
+  LocalOut local;
+  local.local = &r.local;
+  local.origin = &r.origin;
+  r.data = read_ply_view(bytes, name, &local);
+  r.finite = local.finite;
+  if (local.finite > 0) {
+    r.bbox_min = local.lo;
+    r.bbox_max = local.hi;
+  }
+  return r;
 }
 
 PlyData read_ply(const std::filesystem::path& path) { return read_ply_bytes(slurp(path), path.string()); }

@@ -5,6 +5,7 @@
 #include <cstdint>
 #include <filesystem>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include <Eigen/Core>
@@ -28,6 +29,19 @@ struct PlyData {
 PlyData read_ply(const std::filesystem::path& path);
 // Same, from bytes in memory; `name` is used in error messages (fuzzing and tests).
 PlyData read_ply_bytes(const std::string& bytes, const std::string& name);
+
+// For large clouds: the same, but vertex positions come as float32 offsets `local` from a double
+// `origin` at the centre of the bounding box of the finite vertices (data.positions stays empty;
+// non-finite rows stay non-finite in `local`). Saves the double copy of every vertex.
+struct PlyLocalData {
+  PlyData data;
+  Eigen::Vector3d origin = Eigen::Vector3d::Zero();
+  std::vector<Eigen::Vector3f> local;                  // one per vertex
+  Eigen::Vector3d bbox_min = Eigen::Vector3d::Zero();  // bounds of the finite vertices (double;
+  Eigen::Vector3d bbox_max = Eigen::Vector3d::Zero();  // zero when there are none)
+  std::size_t finite = 0;                              // vertices with finite x, y and z
+};
+PlyLocalData read_ply_local_bytes(std::string_view bytes, const std::string& name);
 
 // Writes binary little-endian PLY atomically: vertex x,y,z as float or double (double when
 // `double_positions`), normals when given (same count as positions), faces when given.

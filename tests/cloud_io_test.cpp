@@ -507,6 +507,36 @@ TEST(CloudWriter, PrecisionChoiceAndNormals) {
   EXPECT_TRUE(read_cloud(tmp / "empty.ply").empty());
 }
 
+TEST(CloudDispatch, PlyNonFinitePointsAreDroppedWithTheirNormals) {
+  TempDir tmp;
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  const std::vector<Eigen::Vector3d> pos = {{1, 2, 3}, {nan, 0, 0}, {3, 4, 7}, {0, 0, -INFINITY}};
+  const std::vector<Eigen::Vector3f> nrm = {{1, 0, 0}, {0, 1, 0}, {0, 0, 1}, {0, 1, 0}};
+  for (bool dbl : {false, true}) {
+    write_ply(tmp / "n.ply", pos, nrm, {}, {.double_positions = dbl, .comment = ""});
+    CloudFileInfo info;
+    const Cloud c = read_cloud(tmp / "n.ply", &info);
+    EXPECT_EQ(info.dropped_nonfinite, 2u);
+    EXPECT_EQ(info.points, 2u);
+    EXPECT_EQ(c.origin, Eigen::Vector3d(2, 3, 5));
+    ASSERT_EQ(c.size(), 2u);
+    EXPECT_EQ(c.point(1), Eigen::Vector3d(3, 4, 7));
+    EXPECT_EQ(c.normals, (std::vector<Eigen::Vector3f>{{1, 0, 0}, {0, 0, 1}}));
+  }
+  // The same rows in ascii go through the generic decoder.
+  write_bytes(tmp / "a.ply", "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\n"
+                             "property float z\nend_header\n1 2 3\nnan 0 0\n3 4 7\n");
+  CloudFileInfo info;
+  EXPECT_EQ(read_cloud(tmp / "a.ply", &info).size(), 2u);
+  EXPECT_EQ(info.dropped_nonfinite, 1u);
+  // Finite but absurd coordinates cannot have float32 offsets.
+  write_bytes(tmp / "wide.ply", "ply\nformat ascii 1.0\nelement vertex 2\nproperty double x\nproperty double y\n"
+                                "property double z\nend_header\n-1e300 0 0\n1e300 0 0\n");
+  expect_error(tmp / "wide.ply", "too large");
+  write_bytes(tmp / "wide.xyz", "-1e300 0 0\n1e300 0 0\n");
+  expect_error(tmp / "wide.xyz", "too large");
+}
+
 TEST(CloudDispatch, ContentMagicWinsOverExtensionAndAllNanIsEmpty) {
   TempDir tmp;
   write_ply(tmp / "x.ply", {{1, 2, 3}}, {}, {});
@@ -536,6 +566,8 @@ TEST(CloudBad, ExtensionsAndMissingFiles) {
   expect_bad_file(tmp, "scan_e57.xyz", "ASTM-E57\0\0\0", "E57");
   expect_error<MissingInput>(tmp / "absent.ply", "no such file");
   expect_error<MissingInput>(tmp / "absent.las", "no such file");
+  fs::create_directories(tmp / "folder.ply");
+  expect_error<MissingInput>(tmp / "folder.ply", "folder");
 }
 
 TEST(CloudBad, EmptyAndGarbage) {

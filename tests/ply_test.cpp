@@ -11,6 +11,7 @@
 
 #include <fmt/format.h>
 
+#include "library/atomic_file.hpp"
 #include "library/error.hpp"
 #include "library/ply.hpp"
 #include "tests/test_support.hpp"
@@ -244,7 +245,41 @@ TEST(PlyVariants, EveryFormatAndScalarType) {
       EXPECT_EQ(ply.polygons_triangulated, 1u);
       EXPECT_EQ(ply.faces_invalid, 0u);
       EXPECT_TRUE(ply.normals.empty());
+      // The float-local form holds the same points: offsets from the centre of the double bounds.
+      const auto loc = read_ply_local_bytes(read_file(file), file.string());
+      EXPECT_TRUE(loc.data.positions.empty());
+      EXPECT_EQ(loc.finite, 4u);
+      EXPECT_EQ(loc.bbox_min, expected[0]);
+      EXPECT_EQ(loc.bbox_max, expected[3]);
+      EXPECT_EQ(loc.origin, 0.5 * expected[0] + 0.5 * expected[3]);
+      ASSERT_EQ(loc.local.size(), 4u);
+      for (std::size_t i = 0; i < 4; ++i) EXPECT_EQ(loc.local[i], (expected[i] - loc.origin).cast<float>());
+      EXPECT_EQ(loc.data.faces, ply.faces);
     }
+}
+
+TEST(PlyVariants, LocalFormKeepsNonFiniteRowsAndIgnoresThemForBounds) {
+  for (const auto& format : kFormats) {
+    SCOPED_TRACE(format);
+    std::string f = "ply\nformat " + format +
+                    " 1.0\nelement vertex 4\nproperty double x\nproperty double y\nproperty double z\n"
+                    "property float nx\nproperty float ny\nproperty float nz\nend_header\n";
+    const double nan = std::numeric_limits<double>::quiet_NaN(), inf = std::numeric_limits<double>::infinity();
+    const double rows[4][3] = {{500000, 4400000, 50}, {nan, 0, 0}, {500010, 4400020, 52}, {0, -inf, 0}};
+    for (const auto& r : rows)
+      f += encode_row({{"double", {r[0]}, ""}, {"double", {r[1]}, ""}, {"double", {r[2]}, ""}, {"float", {0}, ""},
+                       {"float", {0}, ""}, {"float", {1}, ""}},
+                      format);
+    const auto loc = read_ply_local_bytes(f, "local.ply");
+    EXPECT_EQ(loc.finite, 2u);
+    EXPECT_EQ(loc.origin, Eigen::Vector3d(500005, 4400010, 51));
+    EXPECT_EQ(loc.bbox_min, Eigen::Vector3d(500000, 4400000, 50));
+    ASSERT_EQ(loc.local.size(), 4u);
+    EXPECT_EQ(loc.local[0], Eigen::Vector3f(-5, -10, -1));
+    EXPECT_TRUE(std::isnan(loc.local[1].x()));
+    EXPECT_TRUE(std::isinf(loc.local[3].y()));
+    EXPECT_EQ(loc.data.normals.size(), 4u);
+  }
 }
 
 TEST(PlyVariants, NormalsAndBigEndianDoublesKeepFullPrecision) {

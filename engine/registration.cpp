@@ -5,7 +5,6 @@
 #include <chrono>
 #include <cmath>
 #include <fmt/format.h>
-#include <cstdlib>
 
 #include "engine/downsample.hpp"
 #include "engine/feature_match.hpp"
@@ -73,7 +72,6 @@ std::shared_ptr<const TemplateModel> prepare_template(const Mesh& mesh, const Te
   local.origin.setZero();
   const SampleResult sample = sample_surface(local, ss, "template");
   model->dense = sample.cloud.points;
-  model->dense_normals = sample.cloud.normals;
   model->dense_tree = std::make_unique<KdTree>(model->dense);
   model->voxel = model->size * s.feature_voxel_fraction;
   model->keypoints = voxel_downsample(model->dense, model->voxel);
@@ -87,10 +85,7 @@ std::shared_ptr<const TemplateModel> prepare_template(const Mesh& mesh, const Te
   FpfhSettings fs;
   fs.radius = s.fpfh_radius_voxels * model->voxel;
   model->features = compute_fpfh(model->keypoints, normals, key_tree, all, fs);
-  for (auto i : random_subset(model->dense.size(), s.score_points, s.seed ^ 0x5C0E)) {
-    model->score_points.push_back(model->dense[i]);
-    model->score_normals.push_back(sample.cloud.normals[i]);
-  }
+  model->score_points = pick(model->dense, s.score_points, s.seed ^ 0x5C0E);
   return model;
 }
 
@@ -158,21 +153,18 @@ RegistrationResult register_template(const TemplateModel& templ, const Cloud& sc
   KdTree key_tree(keypoints);
   NormalSettings ns;
   ns.max_radius = templ.settings.normal_radius_voxels * voxel;
-  const auto normals = estimate_normals(keypoints, key_tree, se.centre.cast<float>(), ns);
+  std::vector<float> curvature;
+  const auto normals = estimate_normals(keypoints, key_tree, se.centre.cast<float>(), ns, &curvature);
   std::vector<std::uint32_t> all(keypoints.size());
   for (std::size_t i = 0; i < all.size(); ++i) all[i] = std::uint32_t(i);
   FpfhSettings fs;
   fs.radius = templ.settings.fpfh_radius_voxels * voxel;
   const auto scan_features = compute_fpfh(keypoints, normals, key_tree, all, fs);
   SacIaSettings cs = settings.coarse;
-  if (std::getenv("JISHOU_NC")) cs.normal_cos = std::atof(std::getenv("JISHOU_NC"));
   const auto matches = match_features(scan_features, templ.features, 4);
   // Scoring cloud: the scan at a third of the feature voxel (bounded cost, density-independent).
   const auto score_scan = scan.size() > 20000 ? voxel_downsample(scan, voxel / 3) : scan;
   KdTree score_tree(score_scan);
-  NormalSettings score_ns;
-  score_ns.k = std::getenv("JISHOU_SK") ? std::atoi(std::getenv("JISHOU_SK")) : 30;
-  const auto score_normals = estimate_normals(score_scan, score_tree, se.centre.cast<float>(), score_ns);
   r.seconds.features = since(t_stage);
 
   // 5. Coarse: SAC-IA.
@@ -189,9 +181,23 @@ RegistrationResult register_template(const TemplateModel& templ, const Cloud& sc
     cs.up_axis = settings.up_axis;
     cs.up_any_axis = !settings.up_axis && settings.up_any_axis;
   }
-  const bool use_normals = std::getenv("JISHOU_NOSN") == nullptr;
-  const ScoreSet score_set{templ.score_points, use_normals ? std::span<const Eigen::Vector3f>(templ.score_normals) : std::span<const Eigen::Vector3f>(), &score_tree, score_normals};
-  const SacIaResult coarse = sac_ia(templ.keypoints, keypoints, matches, score_set, cs);
+  const ScoreSet score_set{templ.score_points, &score_tree};
+  // Sampling pool: keypoints that look like something on the template (best feature distance in
+  // the better part) and are not flat (roof planes and ridge faces are the usual clutter).
+  std::vector<std::uint32_t> pool;
+  {
+    const double keep = settings.sample_keep_fraction;
+    const float cmin = float(settings.sample_min_curvature);
+    std::vector<float> d1;
+    for (std::size_t q = 0; q < keypoints.size(); ++q) d1.push_back(matches.sq_dist[q * matches.k]);
+    std::vector<float> sorted = d1;
+    std::sort(sorted.begin(), sorted.end());
+    const float dmax = sorted[std::min(sorted.size() - 1, std::size_t(keep * double(sorted.size())))];
+    for (std::size_t q = 0; q < keypoints.size(); ++q)
+      if (d1[q] <= dmax && curvature[q] >= cmin) pool.push_back(std::uint32_t(q));
+    if (pool.size() < 3) pool.clear();
+  }
+  const SacIaResult coarse = sac_ia(templ.keypoints, keypoints, matches, score_set, cs, pool);
   r.hypotheses = coarse.evaluated;
   log_debug("coarse: {} keypoints (scan) / {} (template), {} hypotheses, {} prerejected, inlier ratio {:.3f}{}",
             keypoints.size(), templ.keypoints.size(), coarse.evaluated, coarse.prerejected,
@@ -212,7 +218,6 @@ RegistrationResult register_template(const TemplateModel& templ, const Cloud& sc
   t_stage = Clock::now();
   const auto [tlo, thi] = bounds_of(templ.dense);
   ScalingIcpSettings fine = settings.fine;
-  std::size_t reverse_points = std::getenv("JISHOU_REV") ? std::size_t(std::atoi(std::getenv("JISHOU_REV"))) : 0;
   const auto fine_settings_for = [&](const Similarity& T) {
     ScalingIcpSettings f = fine;
     if (!settings.fine_absolute) {
@@ -221,17 +226,12 @@ RegistrationResult register_template(const TemplateModel& templ, const Cloud& sc
       f.scale_hi = Eigen::Vector3d::Constant(std::min(se.hi, c * (1 + settings.aniso_bound)));
       f.max_distance = 2 * voxel;
       f.min_distance = 0.35 * voxel;
-      f.reverse_points = reverse_points;
     }
     return f;
   };
   SacIaSettings rescoring = cs;
-  std::vector<Eigen::Vector3f> rescoring_points, rescoring_normals;
-  for (auto i : random_subset(templ.dense.size(), 1000, settings.seed ^ 0xF1E)) {
-    rescoring_points.push_back(templ.dense[i]);
-    rescoring_normals.push_back(templ.dense_normals[i]);
-  }
-  const ScoreSet rescore_set{rescoring_points, use_normals ? std::span<const Eigen::Vector3f>(rescoring_normals) : std::span<const Eigen::Vector3f>(), &score_tree, score_normals};
+  const std::vector<Eigen::Vector3f> rescoring_points = pick(templ.dense, 1000, settings.seed ^ 0xF1E);
+  const ScoreSet rescore_set{rescoring_points, &score_tree};
   Similarity best_T;
   double best_penalty = INFINITY;
   for (const Hypothesis& h : coarse.best) {
@@ -240,7 +240,7 @@ RegistrationResult register_template(const TemplateModel& templ, const Cloud& sc
     const auto sub = pick(crop, 1500, settings.seed ^ h.index);
     ScalingIcpSettings f = fine_settings_for(h.T);
     f.max_iterations = 25;
-    f.isotropic = std::getenv("JISHOU_ISO1") != nullptr;
+    f.isotropic = true;  // candidates are compared at one scale: clutter cannot squash an axis
     const KdTree sub_tree(sub);
     const ScalingIcpResult icp = scaling_icp(templ.dense, *templ.dense_tree, sub, h.T, f, &sub_tree);
     const Hypothesis scored = score_pose(icp.T, rescore_set, rescoring);
@@ -255,7 +255,8 @@ RegistrationResult register_template(const TemplateModel& templ, const Cloud& sc
   const auto sub = pick(crop, settings.fine_points, settings.seed ^ 0xF17E);
   ScalingIcpSettings f = fine_settings_for(best_T);
   const KdTree sub_tree(sub);
-  if (std::getenv("JISHOU_ISO2")) {
+  {
+    // Isotropic first, then the per-axis scale from a tight cut-off.
     ScalingIcpSettings fi = f;
     fi.isotropic = true;
     best_T = scaling_icp(templ.dense, *templ.dense_tree, sub, best_T, fi, &sub_tree).T;

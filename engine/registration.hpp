@@ -37,12 +37,10 @@ struct TemplateModel {
   double size = 0;                        // largest bounding-box extent (template units)
   double voxel = 0;                       // keypoint voxel (template units)
   std::vector<Eigen::Vector3f> dense;     // ICP target (local)
-  std::vector<Eigen::Vector3f> dense_normals;  // their face normals
   std::unique_ptr<KdTree> dense_tree;
   std::vector<Eigen::Vector3f> keypoints; // voxel centroids with features
   std::vector<Fpfh> features;             // FPFH of each keypoint
   std::vector<Eigen::Vector3f> score_points;
-  std::vector<Eigen::Vector3f> score_normals;  // face normals of the score points
   TemplateSettings settings;
 };
 
@@ -58,6 +56,8 @@ struct RegistrationSettings {
   bool fine_absolute = false;
   double aniso_bound = 0.15;           // per-axis scale within ±this of the coarse isotropic scale
   int fine_candidates = 4;             // coarse hypotheses refined before the best is chosen
+  double sample_keep_fraction = 0.5;   // SAC-IA samples only the scan keypoints whose best feature match is in this best fraction
+  double sample_min_curvature = 0.01;  // … and whose PCA curvature λ0/Σλ is at least this (flat clutter is skipped)
   std::size_t fine_points = 6000;      // scan points used by the final ICP (subset)
   AcceptanceSettings acceptance;
   std::optional<Eigen::Vector3d> up_axis;  // template axis that stands upright in the world (+z)

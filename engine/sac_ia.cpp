@@ -22,19 +22,15 @@ struct Scored {
 // Penalty sum with early exit once it exceeds `bound` (the best so far, fixed for the batch).
 double penalty_sum(const Similarity& T, const ScoreSet& set, const SacIaSettings& s, double bound, std::size_t* agree) {
   const Eigen::Matrix3f L = T.linear().cast<float>();
-  const Eigen::Matrix3f Rn = T.R.cast<float>();  // normals: rotation only (scale ±15 % barely tilts them)
   const Eigen::Vector3f t = T.t.cast<float>();
   const float cap = float(s.penalty_cap);
   const float in2 = float(s.inlier_distance * s.inlier_distance);
-  const bool use_normals = !set.normals.empty() && !set.scan_normals.empty();
-  const float ncos = float(s.normal_cos);
   double sum = 0;
   std::size_t a = 0;
   for (std::size_t i = 0; i < set.points.size(); ++i) {
-    const auto [j, d2] = set.scan_tree->nearest(L * set.points[i] + t);
-    const bool facing = !use_normals || std::abs((Rn * set.normals[i]).dot(set.scan_normals[j])) >= ncos;
-    if (facing && d2 <= in2) ++a;
-    sum += huber(facing ? std::min(std::sqrt(d2), cap) : cap, s.huber_delta);
+    const float d2 = set.scan_tree->nearest(L * set.points[i] + t).second;
+    if (d2 <= in2) ++a;
+    sum += huber(std::min(std::sqrt(d2), cap), s.huber_delta);
     if (sum > bound) {
       if (agree) *agree = a;
       return sum;
@@ -62,12 +58,18 @@ Hypothesis score_pose(const Similarity& T, const ScoreSet& score, const SacIaSet
 }
 
 SacIaResult sac_ia(std::span<const Eigen::Vector3f> templ_points, std::span<const Eigen::Vector3f> scan_keypoints,
-                   const FeatureMatches& matches, const ScoreSet& score, const SacIaSettings& s) {
+                   const FeatureMatches& matches, const ScoreSet& score, const SacIaSettings& s,
+                   std::span<const std::uint32_t> pool) {
   const auto score_points = score.points;
   SacIaResult result;
   const std::size_t nq = scan_keypoints.size();
   const std::size_t k = matches.k;
-  if (nq < 3 || k == 0 || score_points.empty()) return result;
+  const std::size_t np = pool.empty() ? nq : pool.size();
+  if (nq < 3 || np < 3 || k == 0 || score_points.empty()) return result;
+  const auto draw = [&](CounterRng& rng) {
+    const std::size_t i = rng.below(np);
+    return pool.empty() ? std::uint32_t(i) : pool[i];
+  };
   // Template size: for pose de-duplication.
   Eigen::Vector3f lo = score_points[0], hi = score_points[0];
   for (const auto& p : score_points) {
@@ -87,7 +89,7 @@ SacIaResult sac_ia(std::span<const Eigen::Vector3f> templ_points, std::span<cons
     int tries = 0;
     for (int c = 0; c < 3; ++c) {
       for (;;) {
-        qi[c] = std::uint32_t(rng.below(nq));
+        qi[c] = draw(rng);
         bool ok = true;
         for (int e = 0; e < c; ++e)
           ok = ok && (scan_keypoints[qi[c]] - scan_keypoints[qi[e]]).squaredNorm() >= min_d2;

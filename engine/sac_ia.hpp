@@ -30,7 +30,6 @@ struct SacIaSettings {
   double huber_delta = 0.01;       // m: δ of the Huber penalty
   double penalty_cap = 0.05;       // m: distances are capped here (parts the scan never saw)
   double inlier_distance = 0.01;   // m: a correspondence agrees with a pose within this distance
-  double normal_cos = 0.7;         // with normals: a nearest scan point counts only if |n_t·n_s| ≥ this
   std::optional<Eigen::Vector3d> up_axis;  // template axis that must map near world +z (up prior)
   bool up_any_axis = false;        // weaker prior: SOME template axis (±x, ±y, ±z) maps near world ±z
   double max_tilt_deg = 12;        // with an up prior: the largest accepted tilt
@@ -52,19 +51,17 @@ struct SacIaResult {
   bool stopped_early = false;        // met the confidence before the cap
 };
 
-// What a pose is scored on: template points (and normals) looked up in the scan. With normals on
-// both sides, a template point whose nearest scan point has a normal at more than
-// acos(normal_cos) counts as unsupported (capped): a template sunk into a roof plane scores badly.
+// What a pose is scored on: template points looked up in the scan.
 struct ScoreSet {
-  std::span<const Eigen::Vector3f> points;        // template frame
-  std::span<const Eigen::Vector3f> normals;       // template frame, or empty
-  const KdTree* scan_tree = nullptr;              // scan local frame
-  std::span<const Eigen::Vector3f> scan_normals;  // one per scan_tree point, or empty
+  std::span<const Eigen::Vector3f> points;  // template frame
+  const KdTree* scan_tree = nullptr;        // scan local frame
 };
 
 // templ_points[i] has descriptor matched by `matches` for scan keypoint q (scan_keypoints[q]).
+// Samples are drawn from `pool` (indices of scan keypoints; empty = all of them).
 SacIaResult sac_ia(std::span<const Eigen::Vector3f> templ_points, std::span<const Eigen::Vector3f> scan_keypoints,
-                   const FeatureMatches& matches, const ScoreSet& score, const SacIaSettings& settings);
+                   const FeatureMatches& matches, const ScoreSet& score, const SacIaSettings& settings,
+                   std::span<const std::uint32_t> pool = {});
 
 // Mean Huber penalty and agreement of a pose (the score SAC-IA uses), for re-ranking after ICP.
 Hypothesis score_pose(const Similarity& T, const ScoreSet& score, const SacIaSettings& settings);

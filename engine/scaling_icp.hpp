@@ -22,7 +22,7 @@ struct ScalingIcpSettings {
   double min_distance = 0.004;      // m: the cut-off never shrinks below this (≈ 3 σ of scan noise)
   double cutoff_rms_factor = 3.0;   // next cut-off = max(min_distance, factor · inlier RMS)
   int inner_iterations = 8;         // R/S alternations per correspondence update
-  std::size_t reverse_points = 0;   // also match this many template points to the scan (symmetric ICP; needs the scan tree)
+  std::size_t reverse_points = 1500;  // also match this many template points to the scan (symmetric ICP; needs the scan tree)
 };
 
 struct ScalingIcpResult {

@@ -238,7 +238,7 @@ TEST(SacIa, FindsAKnownPoseOnACleanCloud) {
   s.huber_delta = voxel * 1.15;
   s.penalty_cap = 3 * voxel;
   s.inlier_distance = voxel * 1.15;
-  const ScoreSet set{score, {}, &score_tree, {}};
+  const ScoreSet set{score, &score_tree};
   const auto res = sac_ia(key, scan_key, matches, set, s);
   ASSERT_FALSE(res.best.empty());
   const Similarity& est = res.best.front().T;

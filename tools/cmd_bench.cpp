@@ -25,6 +25,7 @@ struct BenchOptions {
   std::string filter;
   std::uint64_t seed = 1;
   bool diagnose = false;
+  bool no_up_prior = false;
 };
 
 double median(std::vector<double> v) {
@@ -55,7 +56,7 @@ void run_bench(const BenchOptions& o) {
     RegistrationSettings rs;
     rs.seed = o.seed;
     rs.acceptance.tolerance_m = c.tolerance_m;
-    rs.up_any_axis = std::getenv("JISHOU_ANY") != nullptr;
+    rs.up_any_axis = !o.no_up_prior;
     if (o.diagnose && c.truth)
       rs.observer = [&](const char* stage, const Eigen::Matrix4d& T, double score) {
         log_info("{} {:<8} error {:8.2f} mm  score {:.3g}", name, stage, bench_error_m(c.templ, T, *c.truth) * 1000,
@@ -133,6 +134,8 @@ void setup(CLI::App& app, int&) {
   sub->add_option("--json", opts->json_path, "Write {cases:[…], summary:{…}} to this file");
   sub->add_option("--filter", opts->filter, "Only cases whose name contains this text");
   sub->add_option("--seed", opts->seed, "Random seed of the registration");
+  sub->add_flag("--no-up-prior", opts->no_up_prior,
+                "Drop the prior that some template axis stands upright in the world (+z up)");
   sub->add_flag("--diagnose", opts->diagnose, "Log the error of every intermediate pose against the truth (stderr)");
   sub->footer(example("jishou bench ../shared/bench/cases --threads 2 --json bench.json"));
   sub->callback([opts] { run_bench(*opts); });

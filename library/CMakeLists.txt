@@ -6,4 +6,4 @@ target_include_directories(jishou_library PUBLIC ${PROJECT_SOURCE_DIR})
 # Never link the float build beside it: both define the same tinyobj:: symbols.
 find_package(TinyGLTF REQUIRED)
 target_link_libraries(jishou_library PUBLIC Eigen3::Eigen fmt::fmt nlohmann_json::nlohmann_json
-  PRIVATE tinyobjloader::tinyobjloader_double TinyGLTF::TinyGLTF OpenSSL::Crypto)
+  PRIVATE tinyobjloader::tinyobjloader_double TinyGLTF::TinyGLTF OpenSSL::Crypto TBB::tbb)

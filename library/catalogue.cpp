@@ -503,7 +503,12 @@ Entry import_template(const fs::path& library_dir, const fs::path& mesh_file, co
                                            "--units / --nominal-size)", size, e.nominal_size_m));
   RuleCheck rule = check_proportions(proportion_rule_for(e.category), m);
   if (!rule.ok) throw DataError(mesh_file, rule.reasons.front());
-  e.sha256 = std::string(64, '0');  // checked by check_entry below after the real digest is set
+  e.sha256 = std::string(64, '0');  // stand-in until the file is written: check the rest first
+  try {
+    check_entry(e);
+  } catch (const EntryProblem& p) {
+    throw DataError(mesh_file, fmt::format("cannot import as {}: {}", e.code, p.text));
+  }
   const fs::path dest = library_dir / e.mesh;
   std::vector<Eigen::Vector3d> positions;
   positions.reserve(raw.vertices.size());

@@ -1,6 +1,10 @@
 #include "library/shape_stats.hpp"
 
+#include <Eigen/Geometry>
+#include <algorithm>
 #include <cmath>
+#include <cstdint>
+#include <vector>
 
 namespace jishou {
 namespace {
@@ -11,46 +15,75 @@ std::array<double, 10> cubic(const Eigen::Vector3d& d) {
   return {x * x * x, y * y * y, z * z * z, x * x * y, x * x * z, y * y * x, y * y * z, z * z * x, z * z * y, x * y * z};
 }
 
-// Exponents of x, y in each monomial above (for the sign under a map).
-constexpr int kDegX[10] = {3, 0, 0, 2, 2, 1, 0, 1, 0, 1};
-constexpr int kDegY[10] = {0, 3, 0, 1, 0, 2, 2, 0, 1, 1};
 
 }  // namespace
 
-SymmetryMeasures symmetry_measures(const Mesh& mesh) {
-  SymmetryMeasures out;
-  if (mesh.faces.empty()) return out;
-  // Three-point quadrature per triangle (exact for quadratics): points and area weights.
-  double area = 0;
-  Eigen::Vector3d c = Eigen::Vector3d::Zero();
-  auto corners = [&](const std::array<std::uint32_t, 3>& f) {
-    return std::array<Eigen::Vector3d, 3>{mesh.vertices[f[0]].cast<double>(), mesh.vertices[f[1]].cast<double>(),
-                                          mesh.vertices[f[2]].cast<double>()};
+MirrorMismatch mirror_mismatch(const Mesh& mesh, double distance) {
+  MirrorMismatch out;
+  if (mesh.faces.empty() || !(distance > 0)) return out;
+  const auto [lo_f, hi_f] = mesh.local_bounds();
+  const Eigen::Vector3d lo = lo_f.cast<double>(), ext = (hi_f - lo_f).cast<double>();
+  // Occupancy grid of cell size c = distance (coarser if the grid would pass 2^26 cells).
+  double c = distance;
+  auto dims_for = [&](double cell) {
+    return Eigen::Vector3i(int(ext.x() / cell) + 1, int(ext.y() / cell) + 1, int(ext.z() / cell) + 1);
   };
+  while (double(dims_for(c).x()) * dims_for(c).y() * dims_for(c).z() > double(1 << 26)) c *= 1.25;
+  const Eigen::Vector3i dims = dims_for(c);
+  std::vector<std::uint8_t> occ(std::size_t(dims.x()) * dims.y() * dims.z(), 0);
+  std::vector<Eigen::Vector3i> crossed;  // the occupied cells, in the order first marked
+  auto index = [&](const Eigen::Vector3i& k) { return (std::size_t(k.z()) * dims.y() + k.y()) * dims.x() + k.x(); };
+  auto cell_of = [&](const Eigen::Vector3d& p) {
+    return Eigen::Vector3i(int(std::floor((p.x() - lo.x()) / c)), int(std::floor((p.y() - lo.y()) / c)),
+                           int(std::floor((p.z() - lo.z()) / c)));
+  };
+  auto inside = [&](const Eigen::Vector3i& k) {
+    return k.x() >= 0 && k.y() >= 0 && k.z() >= 0 && k.x() < dims.x() && k.y() < dims.y() && k.z() < dims.z();
+  };
+  // Mark the cells the surface crosses (barycentric samples at spacing <= c / 2); area centroid.
+  Eigen::Vector3d centroid = Eigen::Vector3d::Zero();
+  double area = 0;
   for (const auto& f : mesh.faces) {
-    const auto p = corners(f);
-    const double a = 0.5 * (p[1] - p[0]).cross(p[2] - p[0]).norm();
-    area += a;
-    c += a * (p[0] + p[1] + p[2]) / 3.0;
+    const Eigen::Vector3d a = mesh.vertices[f[0]].cast<double>(), b = mesh.vertices[f[1]].cast<double>(),
+                          d = mesh.vertices[f[2]].cast<double>();
+    const double tri = 0.5 * (b - a).cross(d - a).norm();
+    area += tri;
+    centroid += tri * (a + b + d) / 3.0;
+    const double longest = std::max({(b - a).norm(), (d - b).norm(), (a - d).norm()});
+    const int k = std::clamp(int(std::ceil(longest / (0.5 * c))), 1, 512);
+    for (int i = 0; i <= k; ++i)
+      for (int j = 0; i + j <= k; ++j) {
+        const Eigen::Vector3i cell = cell_of(a + (b - a) * (double(i) / k) + (d - a) * (double(j) / k));
+        if (inside(cell) && !occ[index(cell)]) {
+          occ[index(cell)] = 1;
+          crossed.push_back(cell);
+        }
+      }
   }
   if (!(area > 0)) return out;
-  c /= area;
-  std::array<double, 10> m{};
-  for (const auto& f : mesh.faces) {
-    const auto p = corners(f);
-    const double a = 0.5 * (p[1] - p[0]).cross(p[2] - p[0]).norm();
-    for (int k = 0; k < 3; ++k) {
-      const Eigen::Vector3d q = (4.0 * p[k] + p[(k + 1) % 3] + p[(k + 2) % 3]) / 6.0 - c;
-      const auto mono = cubic(q);
-      for (int i = 0; i < 10; ++i) m[i] += a / 3.0 * mono[i];
-    }
+  centroid /= area;
+  // An occupied cell matches when a crossed cell touches (or is) the cell of its image.
+  auto matched = [&](const Eigen::Vector3d& q) {
+    const Eigen::Vector3i k = cell_of(q);
+    for (int dz = -1; dz <= 1; ++dz)
+      for (int dy = -1; dy <= 1; ++dy)
+        for (int dx = -1; dx <= 1; ++dx) {
+          const Eigen::Vector3i n = k + Eigen::Vector3i(dx, dy, dz);
+          if (inside(n) && occ[index(n)]) return true;
+        }
+    return false;
+  };
+  const std::size_t total = crossed.size();
+  std::size_t mx = 0, my = 0, mh = 0;
+  for (const Eigen::Vector3i& k : crossed) {
+    const Eigen::Vector3d d = lo + c * (k.cast<double>() + Eigen::Vector3d::Constant(0.5)) - centroid;
+    mx += !matched(centroid + Eigen::Vector3d(-d.x(), d.y(), d.z()));
+    my += !matched(centroid + Eigen::Vector3d(d.x(), -d.y(), d.z()));
+    mh += !matched(centroid + Eigen::Vector3d(-d.x(), -d.y(), d.z()));
   }
-  for (int i = 0; i < 10; ++i) {
-    const double len = std::cbrt(std::abs(m[i] / area));
-    if (kDegX[i] % 2) out.mirror_x = std::max(out.mirror_x, len);
-    if (kDegY[i] % 2) out.mirror_y = std::max(out.mirror_y, len);
-    if ((kDegX[i] + kDegY[i]) % 2) out.half_turn_z = std::max(out.half_turn_z, len);
-  }
+  out.mirror_x = double(mx) / double(total);
+  out.mirror_y = double(my) / double(total);
+  out.half_turn_z = double(mh) / double(total);
   return out;
 }
 

@@ -7,15 +7,17 @@
 
 namespace jishou {
 
-// Skew lengths (m): the cube root of the largest |third central moment| of the surface (area
-// weighted) among the monomials that change sign under the map. Exactly 0 for a surface that the
-// map leaves unchanged; a turned head or a tail on one side gives a few % of the size.
-struct SymmetryMeasures {
-  double mirror_x = 0;     // x -> -x about the centroid (x^3, x y^2, x z^2, x y z)
+// How far a mesh is from its mirror images: the grid cells (edge `distance`) the surface crosses are
+// mapped about the area centroid; a cell mismatches when no crossed cell is or touches the cell of
+// its image (so parts more than 2*sqrt(3)*distance away always mismatch, parts within `distance`
+// never). Fractions of the crossed cells (~ of the surface) in [0, 1]: 0 for a surface the map
+// leaves unchanged, several % for a turned head or a tail on one side.
+struct MirrorMismatch {
+  double mirror_x = 0;     // x -> -x about the centroid
   double mirror_y = 0;     // y -> -y about the centroid
   double half_turn_z = 0;  // (x, y) -> (-x, -y): half turn about the vertical axis
 };
-SymmetryMeasures symmetry_measures(const Mesh& mesh);
+MirrorMismatch mirror_mismatch(const Mesh& mesh, double distance);
 
 // Vertex moments after mapping the bounding box to the unit cube: centroid (3), second (6) and
 // third (10) central moments. Equal for two meshes that differ by a per-axis scaling and shift.

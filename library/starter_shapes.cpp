@@ -295,14 +295,15 @@ Part immortal(CounterRng& rng) {
   Part p;
   p.append(ridge_plinth(0.7, 0.17));
   const double z0 = 0.24;
-  p.append(ellipsoid(V3(0, 0, z0 + 0.12), V3(0.22, 0.12, 0.11) * U(rng, 0.95, 1.05), 12, 24));  // hen body
+  p.append(ellipsoid(V3(0, 0, z0 + 0.12), V3(0.22 * U(rng, 0.85, 1.15), 0.12 * U(rng, 0.85, 1.15), 0.11 * U(rng, 0.85, 1.15)), 12, 24));  // hen body
   const double hs = side(rng);
   const V3 hen_head(0.24, hs * 0.04, z0 + 0.2);
   p.append(taper({V3(0.14, 0, z0 + 0.12), V3(0.2, hs * 0.02, z0 + 0.17), hen_head}, 0.05, 0.04, 8, 14));
   p.append(ellipsoid(hen_head, V3(0.05, 0.04, 0.045), 10, 16));
   p.append(rod(hen_head + V3(0.03, 0, 0), hen_head + V3(0.09, 0, -0.01), 0.02, 0.002, 10, 4));  // beak
   p.append(placed(fin(V3(0.04, 0.01, 0.03), 4, 0.15), 1.0, M3::Identity(), hen_head + V3(0, 0, 0.05)));  // comb
-  for (int k = 0; k < 4; ++k) {  // tail plumes fanning to one side
+  const int plumes = 3 + int(rng.below(3));
+  for (int k = 0; k < plumes; ++k) {  // tail plumes fanning to one side
     const double a = -0.3 + 0.25 * k;
     p.append(taper({V3(-0.18, 0, z0 + 0.15), V3(-0.28, hs * a * 0.2, z0 + 0.25 + 0.04 * k),
                     V3(-0.3, hs * a * 0.35, z0 + 0.4 + 0.06 * k)}, 0.035, 0.008, 12, 10));
@@ -310,10 +311,10 @@ Part immortal(CounterRng& rng) {
   for (double s : {-1.0, 1.0})
     p.append(placed(fin(V3(0.13, 0.015, 0.06), 6, 0.06), 1.0, rot_z(s * 0.15) * rot_y(0.2), V3(-0.02, s * 0.12, z0 + 0.13)));
   // Rider: robe, torso, head, hat with side flaps.
-  p.append(rod(V3(-0.02, 0, z0 + 0.2), V3(-0.02, 0, z0 + 0.48), 0.13, 0.07, 24, 8));
+  p.append(rod(V3(-0.02, 0, z0 + 0.2), V3(-0.02 + U(rng, -0.03, 0.03), 0, z0 + 0.48), 0.13 * U(rng, 0.85, 1.15), 0.07, 24, 8));
   const double turn = side(rng) * U(rng, 0.25, 0.55);
-  const V3 head(0.0, 0, z0 + 0.6);
-  p.append(ellipsoid(head, V3(0.065, 0.06, 0.075), 12, 24));
+  const V3 head(U(rng, -0.02, 0.02), 0, z0 + U(rng, 0.57, 0.63));
+  p.append(ellipsoid(head, V3(0.065, 0.06, 0.075) * U(rng, 0.9, 1.1), 12, 24));
   p.append(ellipsoid(head + rot_z(turn) * V3(0.06, 0, -0.01), V3(0.02, 0.015, 0.02), 6, 10));  // nose
   p.append(placed(sq(V3(0.06, 0.07, 0.035), 0.3, 0.3, 8, 20), 1.0, rot_z(turn), head + V3(0, 0, 0.08)));
   for (double s : {-1.0, 1.0})
@@ -342,15 +343,17 @@ Part phoenix(CounterRng& rng) {
   }
   const double turn = side(rng) * U(rng, 0.3, 0.6);
   const V3 head(0.1, 0.04 * turn, z0 + 0.62);
-  p.append(taper({V3(0.08, 0, z0 + 0.3), V3(0.14, 0, z0 + 0.42), V3(0.06, 0.02 * turn, z0 + 0.52), head}, 0.06, 0.035, 16, 16));
+  p.append(taper({V3(0.08, 0, z0 + 0.3), V3(U(rng, 0.1, 0.18), 0, z0 + 0.42), V3(0.06, 0.02 * turn, z0 + 0.52), head}, 0.06, 0.035, 16, 16));
   p.append(ellipsoid(head, V3(0.06, 0.045, 0.05), 10, 20));
   p.append(rod(head + rot_z(turn) * V3(0.05, 0, 0), head + rot_z(turn) * V3(0.12, 0, -0.02), 0.022, 0.002, 10, 4));
   for (int k = 0; k < 3; ++k)  // crest
     p.append(taper({head + V3(-0.02, 0, 0.04), head + V3(-0.06 - 0.02 * k, 0.01 * k, 0.1 + 0.02 * k),
                     head + V3(-0.12 - 0.03 * k, 0.02 * k, 0.12 + 0.03 * k)}, 0.015, 0.004, 10, 8));
   const double ts = side(rng);
-  for (int k = 0; k < 5; ++k) {
-    const double a = k / 4.0;
+  const int plumes = 4 + int(rng.below(3));
+  const double reach = U(rng, 0.8, 1.2);
+  for (int k = 0; k < plumes; ++k) {
+    const double a = reach * k / (plumes - 1.0);
     p.append(taper({V3(-0.18, 0, z0 + 0.15), V3(-0.3, ts * 0.05 * a, z0 + 0.25 + 0.05 * a),
                     V3(-0.32, ts * (0.05 + 0.12 * a), z0 + 0.5 + 0.1 * a), V3(-0.22, ts * (0.08 + 0.15 * a), z0 + 0.65 + 0.05 * a)},
                    0.03, 0.01, 16, 10));
@@ -381,14 +384,15 @@ Part xing_shi(CounterRng& rng) {
   p.append(placed(beast_head(h, rng), 0.16, rot_z(yaw), V3(0.03, 0, z0 + 0.7)));
   for (double s : {-1.0, 1.0}) {
     const double spread = s > 0 ? U(rng, 0.3, 0.45) : U(rng, 0.6, 0.85);
-    p.append(placed(fin(V3(0.22, 0.02, 0.1), 8, 0.08), 1.0, rot_z(-s * spread) * rot_y(-0.9), V3(-0.12, s * 0.1, z0 + 0.55)));
+    p.append(placed(fin(V3(0.22 * U(rng, 0.8, 1.2), 0.02, 0.1), 8, 0.08), 1.0, rot_z(-s * spread) * rot_y(-0.9), V3(-0.12, s * 0.1, z0 + 0.55)));
   }
   const double hand = side(rng);
   const V3 grip(0.14, hand * 0.06, z0 + 0.45);
   p.append(taper({V3(0.0, hand * 0.1, z0 + 0.56), V3(0.08, hand * 0.14, z0 + 0.5), grip}, 0.03, 0.025, 10, 12));
   p.append(taper({V3(0.0, -hand * 0.1, z0 + 0.56), V3(0.03, -hand * 0.14, z0 + 0.45), V3(0.06, -hand * 0.1, z0 + 0.38)},
                  0.03, 0.025, 10, 12));
-  const V3 a = grip + V3(-0.02, 0, -0.16), b = grip + V3(0.03, 0, 0.2);  // vajra pestle, held upright
+  const double pestle = U(rng, 0.8, 1.2);
+  const V3 a = grip + V3(-0.02, 0, -0.16) * pestle, b = grip + V3(0.03, 0, 0.2) * pestle;  // vajra pestle, held upright
   p.append(rod(a, b, 0.015, 0.015, 12, 8));
   for (const V3& end : {a, b}) {
     Superquadric bulb;
@@ -614,8 +618,11 @@ Part gou_tou(int variant, CounterRng& rng) {
                        8, 14));
   }
   Part motif;
-  relief(motif, variant, 0.018, 0.7 * r, rng);
+  relief(motif, variant, 0.018, 0.8 * r, rng);
   p.append(motif.translate(V3(0, 0, 0.3 * r)));
+  // Nail cap (ding mao) on the crown of the tile, set off the centre line on one side.
+  const double cap = side(rng);
+  p.append(ellipsoid(V3(-0.07, cap * 0.45 * r, 1.0 * r), V3(0.35 * r, 0.3 * r, 0.25 * r), 12, 24));
   return p;
 }
 
@@ -634,8 +641,11 @@ Part di_shui(int variant, CounterRng& rng) {
   });
   p.append(lip.translate(V3(0.005, 0, 0.02)));
   Part motif;
-  relief(motif, variant + 3, 0.016, 0.045, rng);
+  relief(motif, variant + 3, 0.016, 0.05, rng);
   p.append(motif.translate(V3(0, 0, 0.035)));
+  // Overlap lug on one edge, where the neighbouring tile laps over.
+  const double lug = side(rng);
+  p.append(sq(V3(0.05, 0.02, 0.015), 0.4, 0.4, 10, 24).translate(V3(-0.14, lug * (w - 0.01), 0.06 + 1.2 * w * w + 0.01)));
   return p;
 }
 

@@ -49,6 +49,10 @@ TEST_F(LibraryCli, InitWritesTheStarterLibrary) {
   const auto again = test::run_cli("library init '" + lib().string() + "'");
   EXPECT_EQ(again.exit_code, 2);  // refuses a non-empty folder
   EXPECT_NE(again.err.find("not an empty folder"), std::string::npos) << again.err;
+  const fs::path other = tmp_->path() / "via-option";
+  EXPECT_EQ(test::run_cli("library init --library '" + other.string() + "'").exit_code, 0);
+  EXPECT_TRUE(fs::is_regular_file(other / kCatalogueFile));
+  EXPECT_EQ(test::run_cli("library init").exit_code, 2);
 }
 
 TEST_F(LibraryCli, ListJson) {

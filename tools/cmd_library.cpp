@@ -32,12 +32,17 @@ ojson names_json(const CodeName* n) {
 
 void setup_init(CLI::App* lib) {
   auto dir = std::make_shared<std::string>();
+  auto lib_dir = std::make_shared<std::string>();
   auto* sub = lib->add_subcommand("init", "Write the starter library (105 templates) into a new or empty folder");
-  sub->add_option("DIR", *dir, "Folder to create (must be absent or empty)")->required();
+  auto* pos = sub->add_option("DIR", *dir, "Folder to create (must be absent or empty)");
+  auto* opt = sub->add_option("--library", *lib_dir, "Same as DIR");
+  pos->excludes(opt);
   sub->footer(cli::example("jishou library init ./my-library"));
-  sub->callback([dir] {
-    const Library l = write_starter_library(*dir);
-    log_info("wrote {} templates to {}", l.entries.size(), *dir);
+  sub->callback([dir, lib_dir] {
+    const std::string target = dir->empty() ? *lib_dir : *dir;
+    if (target.empty()) throw UsageError("library init needs the folder to write: jishou library init DIR");
+    const Library l = write_starter_library(target);
+    log_info("wrote {} templates to {}", l.entries.size(), target);
   });
 }
 

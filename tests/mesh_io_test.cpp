@@ -276,6 +276,16 @@ TEST(MeshIoStl, AsciiMultipleSolidsCrLfAndWelding) {
   EXPECT_EQ(info.format, "stl-ascii");
   EXPECT_EQ(m.vertices, kSquare);
   EXPECT_EQ(m.faces, kSquareFaces);
+
+  // A facet with 4 vertices (some exporters write quads) is fan-split like the square above.
+  MeshFileInfo qi;
+  const Mesh q = read_text(dir, "quad.stl",
+                           "solid q\nfacet normal 0 0 1\nouter loop\nvertex 0 0 0\nvertex 1 0 0\nvertex 1 1 0\n"
+                           "vertex 0 1 0\nendloop\nendfacet\nendsolid q\n",
+                           &qi);
+  EXPECT_EQ(qi.triangles_read, 2u);
+  EXPECT_EQ(q.vertices, kSquare);
+  EXPECT_EQ(q.faces, kSquareFaces);
 }
 
 TEST(MeshIoStl, DegenerateAndNonFiniteCountedExactly) {
@@ -366,8 +376,9 @@ TEST(MeshIoOff, VariantsCommentsPolygonsAndColours) {
   const std::string cnoff =
       "CNOFF\n4 2\n0 0 0 0 0 1 1 1 1 1\n1 0 0 0 0 1 1 1 1 1\n1 1 0 0 0 1 1 1 1 1\n0 1 0 0 0 1 1 1 1 1\n3 0 1 2\n3 0 2 3\n";
   const std::string stoff = "STOFF\n4 2 0\n0 0 0 0 0\n1 0 0 1 0\n1 1 0 1 1\n0 1 0 0 1\n3 0 1 2\n3 0 2 3\n";
+  const std::string crlf = "OFF\r\n4 2 0\r\n0 0 0\r\n1 0 0\r\n1 1 0\r\n0 1 0\r\n3 0 1 2\r\n3 0 2 3";  // no final EOL
   for (const auto& [name, text] : std::vector<std::pair<std::string, std::string>>{
-           {"c.off", coff}, {"n.off", noff}, {"cn.off", cnoff}, {"st.off", stoff}}) {
+           {"c.off", coff}, {"n.off", noff}, {"cn.off", cnoff}, {"st.off", stoff}, {"crlf.off", crlf}}) {
     SCOPED_TRACE(name);
     const Mesh v = read_text(dir, name, text);
     EXPECT_EQ(v.vertices, kSquare);
@@ -559,6 +570,23 @@ TEST(MeshIoGltf, AsciiGltfDataUriNodeTransformsAndSkippedModes) {
   const Mesh e = read_text(dir, "ext.gltf", doc.dump());
   EXPECT_EQ(e.faces, kSquareFaces);
   expect_error<DataError>([&] { read_mesh_bytes(doc.dump(), "mem.gltf", "gltf"); }, "mem.gltf", "glTF parse error");
+}
+
+TEST(MeshIoGltf, ColumnMajorMatrixTranslationBecomesOrigin) {
+  TempDir dir;
+  nlohmann::json doc = gltf_doc(4, 6, 5125, 48, 24);
+  doc["nodes"][0]["matrix"] = {1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, 500000.5, 4400000.25, 50, 1};
+  const Mesh m = read_text(dir, "mat.glb", make_glb(doc.dump(), square_bin(5125)));
+  EXPECT_EQ(m.origin, Eigen::Vector3d(500000.5, 4400000.25, 50));  // pure translation: kept as origin
+  EXPECT_EQ(m.vertices, kSquare);
+  // A rotating matrix (90° about z) is applied in double; the origin rule then applies.
+  doc["nodes"][0]["matrix"] = {0, 1, 0, 0, -1, 0, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1};
+  const Mesh r = read_text(dir, "rot.glb", make_glb(doc.dump(), square_bin(5125)));
+  EXPECT_EQ(r.origin, Eigen::Vector3d::Zero());
+  EXPECT_EQ(r.vertices[1], Eigen::Vector3f(0, 1, 0));   // (1,0,0) → (0,1,0), exact for 0/1 entries
+  EXPECT_EQ(r.vertices[2], Eigen::Vector3f(-1, 1, 0));  // (1,1,0) → (-1,1,0)
+  doc["nodes"][0]["matrix"] = {1, 0, 0};
+  expect_bad_file(dir, "badmat.glb", make_glb(doc.dump(), square_bin(5125)), "");
 }
 
 TEST(MeshIoGltf, NonFiniteAndBadIndicesCounted) {

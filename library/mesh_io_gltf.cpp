@@ -226,10 +226,15 @@ RawMesh parse_gltf(const std::string& bytes, const std::string& name, bool binar
   tinygltf::Model model;
   std::string err, warn;
   const std::string dir = base_dir ? base_dir->string() : std::string();
-  const bool ok = binary ? loader.LoadBinaryFromMemory(&model, &err, &warn, reinterpret_cast<const unsigned char*>(bytes.data()),
-                                                       static_cast<unsigned int>(bytes.size()), dir)
-                         : loader.LoadASCIIFromString(&model, &err, &warn, bytes.data(),
-                                                      static_cast<unsigned int>(bytes.size()), dir);
+  bool ok = false;
+  try {  // tinygltf can throw, e.g. std::out_of_range for a GLB buffer with byteLength 0
+    ok = binary ? loader.LoadBinaryFromMemory(&model, &err, &warn, reinterpret_cast<const unsigned char*>(bytes.data()),
+                                              static_cast<unsigned int>(bytes.size()), dir)
+                : loader.LoadASCIIFromString(&model, &err, &warn, bytes.data(), static_cast<unsigned int>(bytes.size()),
+                                             dir);
+  } catch (const std::exception& e) {
+    throw DataError(name, std::string("glTF parse error (tinygltf threw): ") + e.what());
+  }
   if (!ok) {
     while (!err.empty() && (err.back() == '\n' || err.back() == ' ')) err.pop_back();
     if (err.size() > 400) err = err.substr(0, 400) + "...";

@@ -94,7 +94,13 @@ RawMesh parse_obj(const std::string& bytes, const std::string& name) {
   config.triangulate = false;  // fan-triangulated below, so every polygon is split the same way
   config.vertex_color = false;
   tinyobj::ObjReader reader;
-  if (!reader.ParseFromString(bytes, std::string(), config)) {
+  bool ok = false;
+  try {
+    ok = reader.ParseFromString(bytes, std::string(), config);
+  } catch (const std::exception& e) {
+    throw DataError(name, std::string("OBJ parse error (tinyobjloader threw): ") + e.what());
+  }
+  if (!ok) {
     std::string err = reader.Error();
     while (!err.empty() && (err.back() == '\n' || err.back() == '\r')) err.pop_back();
     throw DataError(name, "OBJ parse error: " + err);

@@ -648,6 +648,15 @@ TEST(MeshIoGltf, BadInputsAreDataErrorsNamingTheFile) {
   d["extensionsRequired"] = {"KHR_draco_mesh_compression"};
   expect_bad_file(dir, "draco.glb", make_glb(d.dump(), bin), "unsupported extensions");
   d = gltf_doc(4, 6, 5125, 48, 24);
+  d["buffers"][0]["byteLength"] = 0;  // makes tinygltf 2.7 throw std::out_of_range
+  expect_bad_file(dir, "buf0.glb", make_glb(d.dump(), bin), "glTF parse error");
+  d = gltf_doc(4, 6, 5125, 48, 24);
+  d["accessors"][0]["byteOffset"] = 40;  // 4 positions from byte 40 run past the 48-byte view
+  expect_bad_file(dir, "accoff.glb", make_glb(d.dump(), bin), "exceeds its bufferView");
+  d = gltf_doc(4, 6, 5125, 48, 24);
+  d["bufferViews"][0]["byteStride"] = 8;  // stride below the 12-byte element
+  expect_bad_file(dir, "stride.glb", make_glb(d.dump(), bin), "stride 8 is smaller than an element");
+  d = gltf_doc(4, 6, 5125, 48, 24);
   d["meshes"][0]["primitives"][0]["mode"] = 0;
   expect_bad_file(dir, "points.glb", make_glb(d.dump(), bin), "no triangle primitive");
 }

@@ -8,6 +8,7 @@ find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 find_package(fmt REQUIRED)
 find_package(nlohmann_json REQUIRED)
 find_package(tinyobjloader QUIET)
+find_package(TinyGLTF QUIET)
 
 set(root ${PROJECT_SOURCE_DIR})
 # The reader sources, by glob, so this configures whether or not the mesh readers exist yet.
@@ -22,8 +23,12 @@ target_include_directories(jishou_fuzz_readers PUBLIC ${root})
 target_compile_options(jishou_fuzz_readers PUBLIC ${sanitizers} PRIVATE -fsanitize=fuzzer-no-link)
 target_link_options(jishou_fuzz_readers PUBLIC -fsanitize=address,undefined)
 target_link_libraries(jishou_fuzz_readers PUBLIC Eigen3::Eigen fmt::fmt nlohmann_json::nlohmann_json)
-if(TARGET tinyobjloader::tinyobjloader)
-  target_link_libraries(jishou_fuzz_readers PUBLIC tinyobjloader::tinyobjloader)
+# The mesh readers use tinyobjloader's double build (as library/CMakeLists.txt) and tinygltf.
+if(TARGET tinyobjloader::tinyobjloader_double)
+  target_link_libraries(jishou_fuzz_readers PUBLIC tinyobjloader::tinyobjloader_double)
+endif()
+if(TARGET TinyGLTF::TinyGLTF)
+  target_link_libraries(jishou_fuzz_readers PUBLIC TinyGLTF::TinyGLTF)
 endif()
 # Mesh readers may hash files with OpenSSL; link it when present.
 find_package(OpenSSL QUIET COMPONENTS Crypto)

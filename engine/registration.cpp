@@ -14,6 +14,8 @@
 namespace jishou {
 
 namespace {
+// ICP's smallest cut-off and its grid cell, in keypoint voxels.
+constexpr double kIcpCellVoxels = 0.35;
 using Clock = std::chrono::steady_clock;
 double since(Clock::time_point t0) { return std::chrono::duration<double>(Clock::now() - t0).count(); }
 
@@ -72,8 +74,9 @@ std::shared_ptr<const TemplateModel> prepare_template(const Mesh& mesh, const Te
   local.origin.setZero();
   const SampleResult sample = sample_surface(local, ss, "template");
   model->dense = sample.cloud.points;
-  model->dense_tree = std::make_unique<KdTree>(model->dense);
+  model->dense_normals = sample.cloud.normals;
   model->voxel = model->size * s.feature_voxel_fraction;
+  model->dense_index = std::make_unique<NearestIndex>(model->dense, float(kIcpCellVoxels * model->voxel));
   model->keypoints = voxel_downsample(model->dense, model->voxel);
   KdTree key_tree(model->keypoints);
   NormalSettings ns;
@@ -225,7 +228,7 @@ RegistrationResult register_template(const TemplateModel& templ, const Cloud& sc
       f.scale_lo = Eigen::Vector3d::Constant(std::max(se.lo, c * (1 - settings.aniso_bound)));
       f.scale_hi = Eigen::Vector3d::Constant(std::min(se.hi, c * (1 + settings.aniso_bound)));
       f.max_distance = 2 * voxel;
-      f.min_distance = 0.35 * voxel;
+      f.min_distance = kIcpCellVoxels * voxel;
     }
     return f;
   };
@@ -237,12 +240,14 @@ RegistrationResult register_template(const TemplateModel& templ, const Cloud& sc
   for (const Hypothesis& h : coarse.best) {
     const auto crop = crop_to_template(scan, h.T, tlo, thi, 0.1 * templ.size * s0);
     if (crop.size() < settings.min_points) continue;
-    const auto sub = pick(crop, 1500, settings.seed ^ h.index);
+    const auto sub = pick(crop, settings.candidate_points, settings.seed ^ h.index);
     ScalingIcpSettings f = fine_settings_for(h.T);
-    f.max_iterations = 25;
+    f.max_iterations = settings.candidate_iterations;
+    f.reverse_points = std::min(f.reverse_points, settings.candidate_points);
     f.isotropic = true;  // candidates are compared at one scale: clutter cannot squash an axis
-    const KdTree sub_tree(sub);
-    const ScalingIcpResult icp = scaling_icp(templ.dense, *templ.dense_tree, sub, h.T, f, &sub_tree);
+    f.point_to_plane = true;
+    const NearestIndex sub_index(sub, float(kIcpCellVoxels * voxel));
+    const ScalingIcpResult icp = scaling_icp(*templ.dense_index, sub, h.T, f, &sub_index, templ.dense_normals);
     const Hypothesis scored = score_pose(icp.T, rescore_set, rescoring);
     if (settings.observer) settings.observer("refined", full(icp.T), scored.penalty);
     if (scored.penalty < best_penalty) {
@@ -251,19 +256,24 @@ RegistrationResult register_template(const TemplateModel& templ, const Cloud& sc
     }
   }
   if (!std::isfinite(best_penalty)) return finish(FitStatus::failed, "no coarse hypothesis overlaps enough scan points");
+  const double t_candidates = since(t_stage);
   const auto crop = crop_to_template(scan, best_T, tlo, thi, 0.05 * templ.size * s0);
   const auto sub = pick(crop, settings.fine_points, settings.seed ^ 0xF17E);
   ScalingIcpSettings f = fine_settings_for(best_T);
-  const KdTree sub_tree(sub);
+  const NearestIndex sub_index(sub, float(kIcpCellVoxels * voxel));
   {
     // Isotropic first, then the per-axis scale from a tight cut-off.
     ScalingIcpSettings fi = f;
     fi.isotropic = true;
-    best_T = scaling_icp(templ.dense, *templ.dense_tree, sub, best_T, fi, &sub_tree).T;
+    fi.point_to_plane = true;
+    const auto iso = scaling_icp(*templ.dense_index, sub, best_T, fi, &sub_index, templ.dense_normals);
+    best_T = iso.T;
+    log_debug("fine: candidates {:.4f} s, iso {} iterations", t_candidates, iso.iterations);
     f.max_distance = 3 * f.min_distance;
   }
-  const ScalingIcpResult icp = scaling_icp(templ.dense, *templ.dense_tree, sub, best_T, f, &sub_tree);
+  const ScalingIcpResult icp = scaling_icp(*templ.dense_index, sub, best_T, f, &sub_index);
   r.icp_iterations = icp.iterations;
+  log_debug("fine: aniso {} iterations, total fine {:.4f} s", icp.iterations, since(t_stage));
   r.seconds.fine = since(t_stage);
 
   // 7. Acceptance.

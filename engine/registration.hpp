@@ -13,6 +13,7 @@
 #include "engine/cloud.hpp"
 #include "engine/features.hpp"
 #include "engine/kdtree.hpp"
+#include "engine/nearest_index.hpp"
 #include "engine/sac_ia.hpp"
 #include "engine/scale_estimation.hpp"
 #include "engine/scaling_icp.hpp"
@@ -37,7 +38,8 @@ struct TemplateModel {
   double size = 0;                        // largest bounding-box extent (template units)
   double voxel = 0;                       // keypoint voxel (template units)
   std::vector<Eigen::Vector3f> dense;     // ICP target (local)
-  std::unique_ptr<KdTree> dense_tree;
+  std::vector<Eigen::Vector3f> dense_normals;  // their unit face normals
+  std::unique_ptr<NearestIndex> dense_index;  // over `dense`, grid cell = 0.35 voxel
   std::vector<Eigen::Vector3f> keypoints; // voxel centroids with features
   std::vector<Fpfh> features;             // FPFH of each keypoint
   std::vector<Eigen::Vector3f> score_points;
@@ -58,7 +60,9 @@ struct RegistrationSettings {
   int fine_candidates = 4;             // coarse hypotheses refined before the best is chosen
   double sample_keep_fraction = 0.5;   // SAC-IA samples only the scan keypoints whose best feature match is in this best fraction
   double sample_min_curvature = 0.01;  // … and whose PCA curvature λ0/Σλ is at least this (flat clutter is skipped)
-  std::size_t fine_points = 6000;      // scan points used by the final ICP (subset)
+  std::size_t candidate_points = 800;  // scan points in each candidate's short ICP
+  int candidate_iterations = 8;       // iterations of each candidate's short ICP
+  std::size_t fine_points = 3000;      // scan points used by the final ICP (subset)
   AcceptanceSettings acceptance;
   std::optional<Eigen::Vector3d> up_axis;  // template axis that stands upright in the world (+z)
   bool up_any_axis = false;            // without up_axis: some template axis stands upright (axis-aligned model)

@@ -3,11 +3,12 @@
 #include <oneapi/tbb/parallel_for.h>
 
 #include <Eigen/Dense>
+#include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
 #include <vector>
 
-#include "engine/kdtree.hpp"
+#include "engine/nearest_index.hpp"
 
 namespace jishou {
 
@@ -71,13 +72,54 @@ Similarity solve_scaled_pairs(std::span<const Eigen::Vector3d> p, std::span<cons
   return T;
 }
 
-ScalingIcpResult scaling_icp(std::span<const Eigen::Vector3f> templ, const KdTree& templ_tree,
-                             std::span<const Eigen::Vector3f> scan, const Similarity& init,
-                             const ScalingIcpSettings& settings, const KdTree* scan_tree) {
+namespace {
+// One Gauss–Newton step of point-to-plane ICP with one isotropic scale: residual
+// r = n'·(c·R·p + t − q) with n' = R·n_p, linearised in (ω, τ, σ) for R ← (I + [ω]×)R,
+// t ← t + τ, c ← c(1 + σ); the scale is clamped to the bounds.
+Similarity point_to_plane_step(const std::vector<Eigen::Vector3d>& P, const std::vector<Eigen::Vector3d>& Q,
+                               const std::vector<std::uint32_t>& Pidx, std::span<const Eigen::Vector3f> normals,
+                               const Similarity& T, const ScalingIcpSettings& settings) {
+  const double c = T.s.mean();
+  Eigen::Matrix<double, 7, 7> A = Eigen::Matrix<double, 7, 7>::Zero();
+  Eigen::Matrix<double, 7, 1> b = Eigen::Matrix<double, 7, 1>::Zero();
+  for (std::size_t i = 0; i < P.size(); ++i) {
+    const Eigen::Vector3d x = c * (T.R * P[i]);
+    const Eigen::Vector3d n = T.R * normals[Pidx[i]].cast<double>();
+    Eigen::Matrix<double, 7, 1> J;
+    J.head<3>() = x.cross(n);
+    J.segment<3>(3) = n;
+    J(6) = n.dot(x);
+    const double r = n.dot(x + T.t - Q[i]);
+    A += J * J.transpose();
+    b -= J * r;
+  }
+  A.diagonal().array() += 1e-9 * (A.diagonal().maxCoeff() + 1e-30);
+  const Eigen::Matrix<double, 7, 1> d = A.ldlt().solve(b);
+  Similarity N = T;
+  if (!d.allFinite()) return N;
+  const Eigen::Vector3d w = d.head<3>();
+  const double angle = w.norm();
+  const Eigen::Matrix3d dR = angle > 0 ? Eigen::AngleAxisd(angle, w / angle).toRotationMatrix() : Eigen::Matrix3d::Identity();
+  N.R = dR * T.R;
+  const double c_new = std::clamp(c * (1 + d(6)), settings.scale_lo.maxCoeff(), settings.scale_hi.minCoeff());
+  N.s = Eigen::Vector3d::Constant(c_new);
+  // The linearisation moves points about the origin: x' = (1+σ)(I+[ω]×)x + t + τ.
+  N.t = T.t + d.segment<3>(3);
+  return N;
+}
+}  // namespace
+
+ScalingIcpResult scaling_icp(const NearestIndex& templ_index, std::span<const Eigen::Vector3f> scan,
+                             const Similarity& init, const ScalingIcpSettings& settings,
+                             const NearestIndex* scan_index, std::span<const Eigen::Vector3f> templ_normals) {
+  const bool p2pl = settings.point_to_plane && templ_normals.size() == templ_index.size();
+  std::vector<std::uint32_t> Pidx;  // template index of each pair (normals for point-to-plane)
   ScalingIcpResult result;
   result.T = init;
+  const std::vector<Eigen::Vector3f>& templ = templ_index.points();
   const std::size_t n = scan.size();
   if (n < 3 || templ.empty()) return result;
+  constexpr std::uint32_t none = VoxelGrid::none;
   std::vector<std::uint32_t> match(n);
   std::vector<float> dist(n);
   std::vector<Eigen::Vector3d> P, Q;
@@ -85,7 +127,7 @@ ScalingIcpResult scaling_icp(std::span<const Eigen::Vector3f> templ, const KdTre
   Q.reserve(n);
   // Reverse direction: an evenly strided subset of the template, matched into the scan.
   std::vector<std::uint32_t> rev;
-  if (scan_tree && settings.reverse_points > 0 && !templ.empty()) {
+  if (scan_index && settings.reverse_points > 0) {
     const std::size_t m = std::min(settings.reverse_points, templ.size());
     for (std::size_t i = 0; i < m; ++i) rev.push_back(std::uint32_t(i * templ.size() / m));
   }
@@ -99,56 +141,61 @@ ScalingIcpResult scaling_icp(std::span<const Eigen::Vector3f> templ, const KdTre
     hi = hi.cwiseMax(v);
   }
   const double scale_len = std::max(1e-9, double((hi - lo).norm()));  // translation change relative to size
-  for (int iter = 0; iter < settings.max_iterations; ++iter) {
-    const Eigen::Matrix3d Rt = T.R.transpose();
-    const Eigen::Vector3d inv_s = T.s.cwiseInverse();
-    const Eigen::Matrix3d L = T.linear();
-    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 512), [&](const auto& r) {
+  // Matches both directions at pose T within `cut` (world units); unmatched pairs get +inf.
+  const auto correspond = [&](const Similarity& X, double cut) {
+    const Eigen::Matrix3d Rt = X.R.transpose();
+    const Eigen::Vector3d inv_s = X.s.cwiseInverse();
+    const Eigen::Matrix3d L = X.linear();
+    const float reach_t = float(cut / X.s.minCoeff());  // template-frame reach covering world distance `cut`
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 256), [&](const auto& r) {
       for (std::size_t i = r.begin(); i != r.end(); ++i) {
         const Eigen::Vector3d q = scan[i].cast<double>();
-        const Eigen::Vector3d pt = inv_s.cwiseProduct(Rt * (q - T.t));
-        const auto [j, d2] = templ_tree.nearest(pt.cast<float>());
+        const Eigen::Vector3d pt = inv_s.cwiseProduct(Rt * (q - X.t));
+        const auto [j, d2] = templ_index.nearest_within(pt.cast<float>(), reach_t);
         match[i] = j;
-        dist[i] = float((L * templ[j].cast<double>() + T.t - q).norm());
+        dist[i] = j == none ? INFINITY : float((L * templ[j].cast<double>() + X.t - q).norm());
       }
     });
-    if (!rev.empty()) {
-      tbb::parallel_for(tbb::blocked_range<std::size_t>(0, rev.size(), 512), [&](const auto& r) {
+    if (!rev.empty())
+      tbb::parallel_for(tbb::blocked_range<std::size_t>(0, rev.size(), 256), [&](const auto& r) {
         for (std::size_t i = r.begin(); i != r.end(); ++i) {
-          const Eigen::Vector3d w = L * templ[rev[i]].cast<double>() + T.t;
-          const auto [j, d2] = scan_tree->nearest(w.cast<float>());
+          const Eigen::Vector3d w = L * templ[rev[i]].cast<double>() + X.t;
+          const auto [j, d2] = scan_index->nearest_within(w.cast<float>(), float(cut));
           rmatch[i] = j;
-          rdist[i] = float((scan[j].cast<double>() - w).norm());
+          rdist[i] = j == none ? INFINITY : std::sqrt(d2);
         }
       });
-    }
+  };
+  for (int iter = 0; iter < settings.max_iterations; ++iter) {
+    correspond(T, cutoff);
     P.clear();
     Q.clear();
+    Pidx.clear();
     double sq = 0;
     for (std::size_t i = 0; i < n; ++i) {
-      if (dist[i] > cutoff) continue;
+      if (!(dist[i] <= cutoff)) continue;
       P.push_back(templ[match[i]].cast<double>());
+      Pidx.push_back(match[i]);
       Q.push_back(scan[i].cast<double>());
       sq += double(dist[i]) * dist[i];
     }
-    const std::size_t forward_pairs = P.size();
     for (std::size_t i = 0; i < rev.size(); ++i) {
-      if (rdist[i] > cutoff) continue;
+      if (!(rdist[i] <= cutoff)) continue;
       P.push_back(templ[rev[i]].cast<double>());
+      Pidx.push_back(rev[i]);
       Q.push_back(scan[rmatch[i]].cast<double>());
       sq += double(rdist[i]) * rdist[i];
     }
-    (void)forward_pairs;
     result.iterations = iter + 1;
     if (P.size() < 3) break;
     const double rms = std::sqrt(sq / double(P.size()));
-    const Similarity next = solve_scaled_pairs(P, Q, {}, T, settings);
+    const Similarity next = p2pl ? point_to_plane_step(P, Q, Pidx, templ_normals, T, settings)
+                                 : solve_scaled_pairs(P, Q, {}, T, settings);
     const double ds = ((next.s - T.s).cwiseAbs().cwiseQuotient(T.s)).maxCoeff();
     const double dr = rotation_angle_deg(next.R, T.R) * M_PI / 180.0;
     const double dt = (next.t - T.t).norm() / scale_len;
     T = next;
     result.rms = rms;
-    result.inliers = P.size();
     const double next_cutoff = std::max(settings.min_distance, std::min(cutoff, settings.cutoff_rms_factor * rms));
     const bool cutoff_settled = next_cutoff >= cutoff * 0.999;
     cutoff = next_cutoff;
@@ -157,31 +204,20 @@ ScalingIcpResult scaling_icp(std::span<const Eigen::Vector3f> templ, const KdTre
       break;
     }
   }
-  // Final statistics at the final pose and cut-off.
+  // Final statistics (scan → template) at the final pose and cut-off.
   result.T = T;
   result.cutoff = cutoff;
-  {
-    const Eigen::Matrix3d Rt = T.R.transpose();
-    const Eigen::Vector3d inv_s = T.s.cwiseInverse();
-    const Eigen::Matrix3d L = T.linear();
-    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 512), [&](const auto& r) {
-      for (std::size_t i = r.begin(); i != r.end(); ++i) {
-        const Eigen::Vector3d q = scan[i].cast<double>();
-        const auto [j, d2] = templ_tree.nearest(inv_s.cwiseProduct(Rt * (q - T.t)).cast<float>());
-        dist[i] = float((L * templ[j].cast<double>() + T.t - q).norm());
-      }
-    });
-    double sq = 0;
-    std::size_t k = 0;
-    for (std::size_t i = 0; i < n; ++i)
-      if (dist[i] <= cutoff) {
-        sq += double(dist[i]) * dist[i];
-        ++k;
-      }
-    result.inliers = k;
-    result.rms = k ? std::sqrt(sq / double(k)) : 0.0;
-    result.inlier_ratio = double(k) / double(n);
-  }
+  correspond(T, cutoff);
+  double sq = 0;
+  std::size_t k = 0;
+  for (std::size_t i = 0; i < n; ++i)
+    if (dist[i] <= cutoff) {
+      sq += double(dist[i]) * dist[i];
+      ++k;
+    }
+  result.inliers = k;
+  result.rms = k ? std::sqrt(sq / double(k)) : 0.0;
+  result.inlier_ratio = double(k) / double(n);
   return result;
 }
 

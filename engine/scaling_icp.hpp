@@ -10,11 +10,11 @@
 
 namespace jishou {
 
-class KdTree;
+class NearestIndex;
 
 struct ScalingIcpSettings {
-  int max_iterations = 40;          // correspondence updates (the seed's iteration cap)
-  double scale_stop = 1e-5;         // stop when max_j |Δs_j|/s_j and the pose change fall below this
+  int max_iterations = 30;          // correspondence updates (the seed's iteration cap)
+  double scale_stop = 1e-4;         // stop when max_j |Δs_j|/s_j and the pose change fall below this
   Eigen::Vector3d scale_lo = Eigen::Vector3d::Constant(0.5);  // a_j: lower bound of s_j
   Eigen::Vector3d scale_hi = Eigen::Vector3d::Constant(2.0);  // b_j: upper bound of s_j
   bool isotropic = false;           // force s1 = s2 = s3 (the peers' model), still bounded
@@ -22,7 +22,9 @@ struct ScalingIcpSettings {
   double min_distance = 0.004;      // m: the cut-off never shrinks below this (≈ 3 σ of scan noise)
   double cutoff_rms_factor = 3.0;   // next cut-off = max(min_distance, factor · inlier RMS)
   int inner_iterations = 8;         // R/S alternations per correspondence update
-  std::size_t reverse_points = 1500;  // also match this many template points to the scan (symmetric ICP; needs the scan tree)
+  bool point_to_plane = false;      // isotropic similarity by point-to-plane Gauss–Newton (needs template normals);
+                                    // converges in far fewer iterations; per-axis scale stays point-to-point
+  std::size_t reverse_points = 1000;  // also match this many template points to the scan (symmetric ICP; needs the scan tree)
 };
 
 struct ScalingIcpResult {
@@ -43,11 +45,12 @@ Similarity solve_scaled_pairs(std::span<const Eigen::Vector3d> p, std::span<cons
 
 // ICP from scan points to the template: each scan point q is matched to its nearest template
 // point (searched in the template frame through T⁻¹), pairs beyond the cut-off are trimmed.
-// `templ` and `scan` are local coordinates; `templ_tree` indexes `templ`. Thread-safe, deterministic.
-// With settings.reverse_points > 0 and `scan_tree` (indexing `scan`), template points are also
-// matched to their nearest scan point (both directions trimmed by the same cut-off).
-ScalingIcpResult scaling_icp(std::span<const Eigen::Vector3f> templ, const KdTree& templ_tree,
-                             std::span<const Eigen::Vector3f> scan, const Similarity& init,
-                             const ScalingIcpSettings& settings, const KdTree* scan_tree = nullptr);
+// `templ` indexes the template (local coordinates). With settings.reverse_points > 0 and
+// `scan_index` (indexing `scan`), template points are also matched to their nearest scan point
+// (both directions trimmed by the same cut-off). Thread-safe, deterministic.
+// `templ_normals` (one unit normal per template point) is used by settings.point_to_plane.
+ScalingIcpResult scaling_icp(const NearestIndex& templ, std::span<const Eigen::Vector3f> scan, const Similarity& init,
+                             const ScalingIcpSettings& settings, const NearestIndex* scan_index = nullptr,
+                             std::span<const Eigen::Vector3f> templ_normals = {});
 
 }  // namespace jishou

@@ -9,6 +9,7 @@
 #include "engine/feature_match.hpp"
 #include "engine/features.hpp"
 #include "engine/kdtree.hpp"
+#include "engine/nearest_index.hpp"
 #include "engine/robust_loss.hpp"
 #include "engine/sac_ia.hpp"
 #include "engine/scale_estimation.hpp"
@@ -120,14 +121,14 @@ TEST(ScalingIcp, RecoversAKnownAnisotropicScaleWithinHalfAPercent) {
   init.R = Eigen::AngleAxisd(4 * M_PI / 180, Eigen::Vector3d(0.3, 0.5, 0.8).normalized()).toRotationMatrix() * truth.R;
   init.t += Eigen::Vector3d(0.02, -0.01, 0.01);
   init.s = Eigen::Vector3d::Constant(1.02);
-  KdTree tree(templ);
+  NearestIndex tree(templ, 0.006f);
   ScalingIcpSettings s;
   s.max_iterations = 80;
   s.max_distance = 0.08;
   s.min_distance = 0.006;
   s.scale_lo = Eigen::Vector3d::Constant(0.8);
   s.scale_hi = Eigen::Vector3d::Constant(1.25);
-  const auto res = scaling_icp(templ, tree, scan, init, s);
+  const auto res = scaling_icp(tree, scan, init, s);
   // 0.5 % is the bound; the sampling (spacing ≈ 3 mm on a 0.6 m blob) and 1 mm noise
   // leave a per-axis bias far below it.
   EXPECT_NEAR(res.T.s.x() / 1.10, 1.0, 0.005);

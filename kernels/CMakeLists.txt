@@ -1,3 +1,13 @@
 # jishou::kernels — OpenCL C kernels (real .cl files, embedded at build time) and their host side.
 jishou_add_room(kernels)
-target_link_libraries(jishou_kernels ${JISHOU_ROOM_SCOPE} jishou::engine)
+file(GLOB JISHOU_CL_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cl/*.cl)
+list(SORT JISHOU_CL_SOURCES)
+set(JISHOU_CL_EMBEDDED ${CMAKE_CURRENT_BINARY_DIR}/cl_sources_embedded.cpp)
+add_custom_command(OUTPUT ${JISHOU_CL_EMBEDDED}
+  COMMAND ${CMAKE_COMMAND} -DOUTPUT=${JISHOU_CL_EMBEDDED} "-DSOURCES=${JISHOU_CL_SOURCES}"
+          -P ${CMAKE_CURRENT_SOURCE_DIR}/embed_cl.cmake
+  DEPENDS ${JISHOU_CL_SOURCES} ${CMAKE_CURRENT_SOURCE_DIR}/embed_cl.cmake
+  COMMENT "Embedding OpenCL kernels"
+  VERBATIM)
+target_sources(jishou_kernels PRIVATE ${JISHOU_CL_EMBEDDED})
+target_link_libraries(jishou_kernels PUBLIC jishou::engine OpenCL::OpenCL TBB::tbb)

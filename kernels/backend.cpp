@@ -1,0 +1,187 @@
+#include "kernels/backend.hpp"
+
+#include <fmt/format.h>
+#include <oneapi/tbb/parallel_for.h>
+
+#include <algorithm>
+#include <atomic>
+#include <cmath>
+
+#include "engine/kdtree.hpp"
+#include "engine/robust_loss.hpp"
+#include "kernels/opencl_backend.hpp"
+#include "kernels/opencl_runtime.hpp"
+#include "library/error.hpp"
+#include "library/log.hpp"
+
+namespace jishou {
+
+namespace {
+
+// The distance field's error bound as a fraction of the Huber δ: per point the penalty moves by
+// at most δ·e (Huber has slope ≤ δ, the cap is 1-Lipschitz), i.e. ≤ δ²/4 here.
+constexpr double kFieldErrorOfDelta = 0.25;
+
+// sac_ia's penalty_sum without the early exit: exact nearest distances from the KdTree.
+class CpuScorer final : public PoseScorer {
+ public:
+  CpuScorer(const KdTree& tree, std::span<const Eigen::Vector3f> pts, const SacIaSettings& s)
+      : tree_(tree), pts_(pts.begin(), pts.end()), s_(s) {}
+  std::vector<PoseScore> score(std::span<const Similarity> poses) const override {
+    std::vector<PoseScore> out(poses.size());
+    const float cap = float(s_.penalty_cap);
+    const float in2 = float(s_.inlier_distance * s_.inlier_distance);
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, poses.size(), 4), [&](const auto& r) {
+      for (std::size_t h = r.begin(); h != r.end(); ++h) {
+        const Eigen::Matrix3f L = poses[h].linear().cast<float>();
+        const Eigen::Vector3f t = poses[h].t.cast<float>();
+        double sum = 0;
+        std::uint32_t a = 0;
+        for (const auto& p : pts_) {
+          const auto [j, d2] = tree_.nearest(L * p + t);
+          (void)j;
+          if (d2 <= in2) ++a;
+          sum += huber(std::min(std::sqrt(d2), cap), s_.huber_delta);
+        }
+        out[h] = {sum, a};
+      }
+    });
+    return out;
+  }
+  double distance_error() const override { return 0; }
+
+ private:
+  const KdTree& tree_;
+  std::vector<Eigen::Vector3f> pts_;
+  SacIaSettings s_;
+};
+
+class CpuBackend final : public ComputeBackend {
+ public:
+  std::string name() const override { return "cpu"; }
+  std::vector<Fpfh> compute_fpfh(std::span<const Eigen::Vector3f> points, std::span<const Eigen::Vector3f> normals,
+                                 const KdTree& tree, std::span<const std::uint32_t> query,
+                                 const FpfhSettings& settings) const override {
+    return jishou::compute_fpfh(points, normals, tree, query, settings);
+  }
+  FeatureMatches match_features(std::span<const Fpfh> queries, std::span<const Fpfh> targets,
+                                std::size_t k) const override {
+    return jishou::match_features(queries, targets, k);
+  }
+  std::unique_ptr<PoseScorer> make_scorer(const KdTree& tree, std::span<const Eigen::Vector3f> pts,
+                                          const SacIaSettings& s) const override {
+    return std::make_unique<CpuScorer>(tree, pts, s);
+  }
+};
+
+class OpenClComputeBackend final : public ComputeBackend {
+ public:
+  std::string name() const override { return "opencl (" + cl_.device().name + ")"; }
+  std::vector<Fpfh> compute_fpfh(std::span<const Eigen::Vector3f> points, std::span<const Eigen::Vector3f> normals,
+                                 const KdTree& tree, std::span<const std::uint32_t> query,
+                                 const FpfhSettings& settings) const override {
+    return cl_.compute_fpfh(points, normals, tree, query, settings);
+  }
+  FeatureMatches match_features(std::span<const Fpfh> queries, std::span<const Fpfh> targets,
+                                std::size_t k) const override {
+    if (std::min(k, targets.size()) > OpenClBackend::max_k) return jishou::match_features(queries, targets, k);
+    return cl_.match_features(queries, targets, k);
+  }
+  std::unique_ptr<PoseScorer> make_scorer(const KdTree& tree, std::span<const Eigen::Vector3f> pts,
+                                          const SacIaSettings& s) const override {
+    DistanceFieldSettings fs;
+    fs.cap = s.penalty_cap;
+    fs.max_error = kFieldErrorOfDelta * s.huber_delta;
+    return cl_.make_scorer(std::make_shared<const DistanceField>(tree, fs), pts, s);
+  }
+
+ private:
+  OpenClBackend cl_;
+};
+
+class AutoBackend final : public ComputeBackend {
+ public:
+  AutoBackend(std::unique_ptr<ComputeBackend> cl, AutoThresholds t) : cl_(std::move(cl)), t_(t) {}
+  std::string name() const override { return "auto (cpu + " + cl_->name() + ")"; }
+  std::vector<Fpfh> compute_fpfh(std::span<const Eigen::Vector3f> points, std::span<const Eigen::Vector3f> normals,
+                                 const KdTree& tree, std::span<const std::uint32_t> query,
+                                 const FpfhSettings& settings) const override {
+    return pick(points.size() >= t_.fpfh_points).compute_fpfh(points, normals, tree, query, settings);
+  }
+  FeatureMatches match_features(std::span<const Fpfh> queries, std::span<const Fpfh> targets,
+                                std::size_t k) const override {
+    const double pairs = double(queries.size()) * double(targets.size());
+    return pick(pairs >= double(t_.match_pairs)).match_features(queries, targets, k);
+  }
+  std::unique_ptr<PoseScorer> make_scorer(const KdTree& tree, std::span<const Eigen::Vector3f> pts,
+                                          const SacIaSettings& s) const override {
+    const double lookups = double(pts.size()) * double(expected_poses(s));
+    return pick(lookups >= double(t_.score_lookups)).make_scorer(tree, pts, s);
+  }
+
+ private:
+  const ComputeBackend& pick(bool use_cl) const {
+    if (use_cl) return *cl_;
+    return cpu_;
+  }
+  CpuBackend cpu_;
+  std::unique_ptr<ComputeBackend> cl_;
+  AutoThresholds t_;
+};
+
+}  // namespace
+
+BackendKind parse_backend(std::string_view text) {
+  if (text == "cpu") return BackendKind::cpu;
+  if (text == "opencl") return BackendKind::opencl;
+  if (text == "auto") return BackendKind::automatic;
+  throw UsageError(fmt::format("--backend {}: expected cpu, opencl or auto", text));
+}
+
+const char* backend_name(BackendKind kind) {
+  switch (kind) {
+    case BackendKind::cpu: return "cpu";
+    case BackendKind::opencl: return "opencl";
+    case BackendKind::automatic: return "auto";
+  }
+  return "cpu";
+}
+
+AutoThresholds default_auto_thresholds() {
+  // Measured with perf/kernels_bench on PoCL 3.1, 2 cores of a Xeon (Skylake-AVX512), shared and
+  // loaded (load ≈ 5), CPU/OpenCL time ratios:
+  //   fpfh   1k 1.16  10k 0.77  100k 0.99  1M 1.19   (host neighbour lists dominate both)
+  //   match  1k 1.09  10k 0.88  100k 0.76  1M 2.98   (× 1000 targets)
+  //   score  CPU 0.54 µs per lookup (exact KdTree), OpenCL 0.0094 µs + 89 ms field build (20k-point
+  //          scan): break-even ≈ 1.7e5 lookups.
+  // The crossovers taken between the measured sizes (geometric middle) where OpenCL wins from then on.
+  AutoThresholds t{};
+  t.fpfh_points = 300000;
+  t.match_pairs = 300000000;
+  t.score_lookups = 200000;
+  return t;
+}
+
+std::size_t expected_poses(const SacIaSettings& s) { return std::size_t(std::max(1, s.max_hypotheses)); }
+
+std::unique_ptr<ComputeBackend> make_cpu_backend() { return std::make_unique<CpuBackend>(); }
+
+std::unique_ptr<ComputeBackend> make_backend(BackendKind kind) { return make_backend(kind, default_auto_thresholds()); }
+
+std::unique_ptr<ComputeBackend> make_backend(BackendKind kind, const AutoThresholds& thresholds) {
+  if (kind == BackendKind::cpu) return make_cpu_backend();
+  std::unique_ptr<ComputeBackend> cl;
+  try {
+    cl = std::make_unique<OpenClComputeBackend>();
+  } catch (const cl::KernelBuildError&) {
+    throw;
+  } catch (const cl::NoDeviceError& e) {
+    static std::atomic<bool> warned{false};
+    if (!warned.exchange(true)) log_warn("--backend {}: {}; using the CPU path", backend_name(kind), e.what());
+    return make_cpu_backend();
+  }
+  if (kind == BackendKind::opencl) return cl;
+  return std::make_unique<AutoBackend>(std::move(cl), thresholds);
+}
+
+}  // namespace jishou

@@ -148,15 +148,15 @@ const char* backend_name(BackendKind kind) {
 }
 
 AutoThresholds default_auto_thresholds() {
-  // Measured with perf/kernels_bench on PoCL 3.1, 2 cores of a Xeon (Skylake-AVX512), shared and
-  // loaded (load ≈ 5), CPU/OpenCL time ratios:
-  //   fpfh   1k 1.16  10k 0.77  100k 0.99  1M 1.19   (host neighbour lists dominate both)
-  //   match  1k 1.09  10k 0.88  100k 0.76  1M 2.98   (× 1000 targets)
-  //   score  CPU 0.54 µs per lookup (exact KdTree), OpenCL 0.0094 µs + 89 ms field build (20k-point
-  //          scan): break-even ≈ 1.7e5 lookups.
-  // The crossovers taken between the measured sizes (geometric middle) where OpenCL wins from then on.
+  // Measured with perf/kernels_bench on PoCL 3.1, 2 cores of a Xeon (Skylake-AVX512) shared with
+  // other jobs (load 5-7, so ±30 %): CPU/OpenCL time ratios over three runs,
+  //   fpfh   1k 0.83-1.29  10k 0.77-1.33  100k 0.69-0.99  1M 0.78-1.19  (host neighbour lists dominate both)
+  //   match  1k 0.96-1.43  10k 0.65-0.88  100k 0.51-0.91  1M 1.74-2.98  (queries x 1000 targets)
+  //   score  CPU 0.54-1.8 us per lookup (exact KdTree), OpenCL 0.01-0.04 us plus a 89-345 ms field
+  //          build (20k-point scan): break-even at 1.7e5-2e5 lookups.
+  // OpenCL from the size where it won in every run (fpfh: only at 1M, 2 runs of 3: the largest size).
   AutoThresholds t{};
-  t.fpfh_points = 300000;
+  t.fpfh_points = 1000000;
   t.match_pairs = 300000000;
   t.score_lookups = 200000;
   return t;

@@ -1,6 +1,6 @@
 // OpenCL kernels vs the oneTBB CPU path, per stage, at 1k, 10k, 100k and 1M points; prints the
 // timings and the ratios (CPU time / OpenCL time: > 1 means OpenCL is faster) after the runs.
-//   fpfh:  compute_fpfh of N points (≈30 neighbours each; host neighbour lists included)
+//   fpfh:  compute_fpfh of N points (≈20 neighbours each; host neighbour lists included)
 //   match: N query descriptors against 1000 template descriptors, k = 4
 //   score: N transformed score points (N/300 poses × 300 points) against a 20k-point scan;
 //          the distance field (built once per scan) is timed on its own line
@@ -28,8 +28,8 @@ namespace {
 
 using namespace jishou;
 
-// Radius giving ≈30 neighbours on the synthetic shape (≈3 m² of surface).
-double fpfh_radius(std::size_t n) { return std::sqrt(30.0 * 3.0 / (std::numbers::pi * double(n))); }
+// Radius giving ≈20 neighbours on the synthetic shape (≈3 m² of surface).
+double fpfh_radius(std::size_t n) { return std::sqrt(20.0 * 3.0 / (std::numbers::pi * double(n))); }
 
 struct Scene {
   test::FeatureScene s;
@@ -37,7 +37,7 @@ struct Scene {
   std::vector<std::uint32_t> all;
   explicit Scene(std::size_t n) : s(test::synthetic_shape(n, 100 + n)), all(s.all()) {
     fs.radius = fpfh_radius(n);
-    fs.max_neighbours = 32;
+    fs.max_neighbours = 24;
   }
 };
 
@@ -136,8 +136,10 @@ void sizes(benchmark::internal::Benchmark* b) {
     for (const long cl : {0L, 1L}) b->Args({n, cl});
   b->ArgNames({"n", "opencl"})->Unit(benchmark::kMillisecond)->UseRealTime();
 }
-// PoCL compiles a kernel for its (fixed) work-group size on the first launch: main() makes those
-// launches, timed, before the runs; the 1M-point runs are one iteration each (runtime < 2 min).
+// PoCL compiles a kernel for its (fixed) work-group size, and again for large grids, on the first
+// launch: main() makes those launches, timed, before the runs (match and score at every size, on
+// cheap inputs; FPFH at 1k only: a compile is < 2 % of its 1M-point run). The 1M-point runs are one
+// iteration each.
 BENCHMARK(BM_Fpfh)->Apply(sizes)->MinTime(0.2);
 BENCHMARK(BM_Match)->Apply(sizes)->MinTime(0.2);
 BENCHMARK(BM_Score)->Apply(sizes)->MinTime(0.2);
@@ -192,11 +194,16 @@ int main(int argc, char** argv) {
     const auto f = backend(true).compute_fpfh(sc.s.points, sc.s.normals, sc.s.tree, sc.all, sc.fs);
     benchmark::DoNotOptimize(backend(true).match_features(f, f, 4));
     ScoreSetup& ss = score_setup();
-    benchmark::DoNotOptimize(backend(true).make_scorer(ss.tree, ss.pts, ss.s)->score(ss.poses(4)));
+    const auto scorer = backend(true).make_scorer(ss.tree, ss.pts, ss.s);
+    const std::vector<Fpfh> few(64);
+    for (const std::size_t n : {1000, 10000, 100000, 1000000}) {
+      benchmark::DoNotOptimize(scorer->score(ss.poses(n / ss.pts.size())));
+      benchmark::DoNotOptimize(backend(true).match_features(std::vector<Fpfh>(n), few, 4));
+    }
   }
   const auto t2 = Clock::now();
   const auto ms = [](auto a, auto b) { return std::chrono::duration<double, std::milli>(b - a).count(); };
-  std::printf("one-time: program builds %.0f ms, first launches (+ a 1k FPFH, match, field, score) %.0f ms\n",
+  std::printf("one-time: program builds %.0f ms, first launches (on small and cheap inputs, + a field build) %.0f ms\n",
               ms(t0, t1), ms(t1, t2));
   RatioReporter reporter;
   benchmark::RunSpecifiedBenchmarks(&reporter);

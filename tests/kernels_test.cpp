@@ -356,7 +356,7 @@ TEST_P(BackendParity, HypothesisScores) {
   else EXPECT_LE(e, 0.25 * s.huber_delta + 1e-9);
   const double n = double(pts.size());
   for (std::size_t h = 0; h < poses.size(); ++h) {
-    const Hypothesis exact = score_pose(poses[h], pts, tree, s);
+    const Hypothesis exact = score_pose(poses[h], ScoreSet{pts, &tree}, s);
     const double want_sum = exact.penalty * n;
     // Huber is δ-Lipschitz and the cap 1-Lipschitz: each point's penalty moves ≤ δ·e. Float
     // accumulation on the device: ≤ (n/64 + 6 + 4)·2⁻²⁴ relative, bounded here by 1e-5.
@@ -375,7 +375,7 @@ TEST_P(BackendParity, HypothesisScores) {
   EXPECT_GT(got.back().agree, pts.size() * 9 / 10) << "the identity pose fits";
   double worst = 0;
   for (std::size_t h = 0; h < poses.size(); ++h)
-    worst = std::max(worst, std::abs(got[h].penalty_sum - score_pose(poses[h], pts, tree, s).penalty * n) / (n * s.huber_delta * s.huber_delta));
+    worst = std::max(worst, std::abs(got[h].penalty_sum - score_pose(poses[h], ScoreSet{pts, &tree}, s).penalty * n) / (n * s.huber_delta * s.huber_delta));
   std::cout << backend_name(GetParam()) << ": distance error bound " << e << " m, worst |Δ penalty sum| / (n·δ²) = " << worst << "\n";
 }
 

@@ -6,6 +6,7 @@
 #include <cmath>
 #include <fmt/format.h>
 
+#include "engine/backend.hpp"
 #include "engine/downsample.hpp"
 #include "engine/feature_match.hpp"
 #include "engine/sampling.hpp"
@@ -55,7 +56,8 @@ std::vector<Eigen::Vector3f> pick(std::span<const Eigen::Vector3f> pts, std::siz
 }
 }  // namespace
 
-std::shared_ptr<const TemplateModel> prepare_template(const Mesh& mesh, const TemplateSettings& s) {
+std::shared_ptr<const TemplateModel> prepare_template(const Mesh& mesh, const TemplateSettings& s,
+                                                      const ComputeBackend* backend) {
   auto model = std::make_shared<TemplateModel>();
   model->settings = s;
   model->mesh_origin = mesh.origin;
@@ -87,7 +89,8 @@ std::shared_ptr<const TemplateModel> prepare_template(const Mesh& mesh, const Te
   for (std::size_t i = 0; i < all.size(); ++i) all[i] = std::uint32_t(i);
   FpfhSettings fs;
   fs.radius = s.fpfh_radius_voxels * model->voxel;
-  model->features = compute_fpfh(model->keypoints, normals, key_tree, all, fs);
+  model->features = backend ? backend->compute_fpfh(model->keypoints, normals, key_tree, all, fs)
+                            : compute_fpfh(model->keypoints, normals, key_tree, all, fs);
   model->score_points = pick(model->dense, s.score_points, s.seed ^ 0x5C0E);
   return model;
 }
@@ -101,7 +104,7 @@ RegistrationResult register_template(const Mesh& mesh, const Cloud& scan, const 
     const double spacing = median_spacing(scan, 5000, settings.seed) / std::max(1e-9, settings.scale_prior);
     ts.dense_spacing = spacing / 2.0;
   }
-  auto model = prepare_template(mesh, ts);
+  auto model = prepare_template(mesh, ts, settings.backend);
   const double prep = since(t0);
   RegistrationResult r = register_template(*model, scan, settings);
   r.seconds.sampling = prep;  // template sampling and its features (cached per template in a run)
@@ -162,9 +165,11 @@ RegistrationResult register_template(const TemplateModel& templ, const Cloud& sc
   for (std::size_t i = 0; i < all.size(); ++i) all[i] = std::uint32_t(i);
   FpfhSettings fs;
   fs.radius = templ.settings.fpfh_radius_voxels * voxel;
-  const auto scan_features = compute_fpfh(keypoints, normals, key_tree, all, fs);
+  const auto scan_features = settings.backend ? settings.backend->compute_fpfh(keypoints, normals, key_tree, all, fs)
+                                              : compute_fpfh(keypoints, normals, key_tree, all, fs);
   SacIaSettings cs = settings.coarse;
-  const auto matches = match_features(scan_features, templ.features, 4);
+  const auto matches = settings.backend ? settings.backend->match_features(scan_features, templ.features, 4)
+                                        : match_features(scan_features, templ.features, 4);
   // Scoring cloud: the scan at a third of the feature voxel (bounded cost, density-independent).
   const auto score_scan = scan.size() > 20000 ? voxel_downsample(scan, voxel / 3) : scan;
   KdTree score_tree(score_scan);
@@ -200,7 +205,9 @@ RegistrationResult register_template(const TemplateModel& templ, const Cloud& sc
       if (d1[q] <= dmax && curvature[q] >= cmin) pool.push_back(std::uint32_t(q));
     if (pool.size() < 3) pool.clear();
   }
-  const SacIaResult coarse = sac_ia(templ.keypoints, keypoints, matches, score_set, cs, pool);
+  const std::unique_ptr<PoseScorer> scorer =
+      settings.backend ? settings.backend->make_scorer(score_tree, templ.score_points, cs) : nullptr;
+  const SacIaResult coarse = sac_ia(templ.keypoints, keypoints, matches, score_set, cs, pool, scorer.get());
   r.hypotheses = coarse.evaluated;
   log_debug("coarse: {} keypoints (scan) / {} (template), {} hypotheses, {} prerejected, inlier ratio {:.3f}{}",
             keypoints.size(), templ.keypoints.size(), coarse.evaluated, coarse.prerejected,

@@ -21,6 +21,8 @@
 
 namespace jishou {
 
+class ComputeBackend;
+
 // A template prepared for registration: dense samples (the ICP target), keypoints with FPFH,
 // score points. Depends only on the mesh and these settings, so it is cached per template and density.
 struct TemplateSettings {
@@ -46,7 +48,9 @@ struct TemplateModel {
   TemplateSettings settings;
 };
 
-std::shared_ptr<const TemplateModel> prepare_template(const Mesh& mesh, const TemplateSettings& settings);
+// `backend` (optional) computes the template's FPFH (default: the oneTBB CPU path).
+std::shared_ptr<const TemplateModel> prepare_template(const Mesh& mesh, const TemplateSettings& settings,
+                                                      const ComputeBackend* backend = nullptr);
 
 struct RegistrationSettings {
   std::uint64_t seed = 1;              // drives every random choice (printed in reports)
@@ -67,6 +71,7 @@ struct RegistrationSettings {
   std::optional<Eigen::Vector3d> up_axis;  // template axis that stands upright in the world (+z)
   bool up_any_axis = false;            // without up_axis: some template axis stands upright (axis-aligned model)
   std::size_t min_points = 10;         // fewer scan points → degenerate
+  const ComputeBackend* backend = nullptr;  // FPFH, matching and SAC-IA scoring (null: the oneTBB CPU path)
   // Diagnostics only: called with (stage, T template → world in full coordinates, score) for each
   // coarse hypothesis kept ("coarse"), each refined candidate ("refined") and the result ("final").
   std::function<void(const char* stage, const Eigen::Matrix4d& T, double score)> observer;

@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cmath>
 
+#include "engine/backend.hpp"
 #include "engine/kdtree.hpp"
 #include "engine/robust_loss.hpp"
 #include "library/random.hpp"
@@ -59,7 +60,7 @@ Hypothesis score_pose(const Similarity& T, const ScoreSet& score, const SacIaSet
 
 SacIaResult sac_ia(std::span<const Eigen::Vector3f> templ_points, std::span<const Eigen::Vector3f> scan_keypoints,
                    const FeatureMatches& matches, const ScoreSet& score, const SacIaSettings& s,
-                   std::span<const std::uint32_t> pool) {
+                   std::span<const std::uint32_t> pool, const PoseScorer* scorer) {
   const auto score_points = score.points;
   SacIaResult result;
   const std::size_t nq = scan_keypoints.size();
@@ -134,10 +135,15 @@ SacIaResult sac_ia(std::span<const Eigen::Vector3f> templ_points, std::span<cons
       out.prerejected = true;
       return out;
     }
+    out.h.T = T;
+    out.h.index = h;
+    if (scorer) {  // scored later, the whole batch in one call
+      out.valid = true;
+      return out;
+    }
     std::size_t agree = 0;
     const double sum = penalty_sum(T, score, s, bound, &agree);
     out.valid = sum <= bound;
-    out.h.T = T;
     out.h.penalty = sum / n_score;
     out.h.agreement = double(agree) / n_score;
     out.h.index = h;
@@ -164,6 +170,22 @@ SacIaResult sac_ia(std::span<const Eigen::Vector3f> templ_points, std::span<cons
     tbb::parallel_for(tbb::blocked_range<std::size_t>(0, count, 8), [&](const auto& r) {
       for (std::size_t i = r.begin(); i != r.end(); ++i) batch[i] = evaluate(next + i, bound);
     });
+    if (scorer) {
+      std::vector<Similarity> poses;
+      std::vector<std::size_t> at;
+      for (std::size_t i = 0; i < count; ++i)
+        if (batch[i].valid) {
+          poses.push_back(batch[i].h.T);
+          at.push_back(i);
+        }
+      const std::vector<PoseScore> scores = poses.empty() ? std::vector<PoseScore>{} : scorer->score(poses);
+      for (std::size_t j = 0; j < at.size(); ++j) {
+        Scored& b = batch[at[j]];
+        b.valid = scores[j].penalty_sum <= bound;
+        b.h.penalty = scores[j].penalty_sum / n_score;
+        b.h.agreement = double(scores[j].agree) / n_score;
+      }
+    }
     for (std::size_t i = 0; i < count; ++i) {
       result.prerejected += batch[i].prerejected;
       if (batch[i].valid) insert_best(batch[i].h);

@@ -16,6 +16,7 @@
 namespace jishou {
 
 class KdTree;
+class PoseScorer;
 
 struct SacIaSettings {
   std::uint64_t seed = 1;          // the random stream (printed in reports)
@@ -58,10 +59,11 @@ struct ScoreSet {
 };
 
 // templ_points[i] has descriptor matched by `matches` for scan keypoint q (scan_keypoints[q]).
-// Samples are drawn from `pool` (indices of scan keypoints; empty = all of them).
+// Samples are drawn from `pool` (indices of scan keypoints; empty = all of them). With `scorer`
+// (an OpenCL or CPU batch scorer of the same penalty), each batch is scored in one call.
 SacIaResult sac_ia(std::span<const Eigen::Vector3f> templ_points, std::span<const Eigen::Vector3f> scan_keypoints,
                    const FeatureMatches& matches, const ScoreSet& score, const SacIaSettings& settings,
-                   std::span<const std::uint32_t> pool = {});
+                   std::span<const std::uint32_t> pool = {}, const PoseScorer* scorer = nullptr);
 
 // Mean Huber penalty and agreement of a pose (the score SAC-IA uses), for re-ranking after ICP.
 Hypothesis score_pose(const Similarity& T, const ScoreSet& score, const SacIaSettings& settings);

@@ -12,6 +12,7 @@
 #include "library/atomic_file.hpp"
 #include "library/cpus.hpp"
 #include "library/log.hpp"
+#include "kernels/backend.hpp"
 #include "tools/command_registry.hpp"
 #include "tools/registration_report.hpp"
 
@@ -26,6 +27,7 @@ struct BenchOptions {
   std::uint64_t seed = 1;
   bool diagnose = false;
   bool no_up_prior = false;
+  std::string backend = "cpu";
 };
 
 double median(std::vector<double> v) {
@@ -43,6 +45,7 @@ double percentile(std::vector<double> v, double p) {
 void run_bench(const BenchOptions& o) {
   const int threads = o.threads > 0 ? o.threads : granted_cpus();
   const auto cases = list_bench_cases(o.dir);
+  const std::unique_ptr<ComputeBackend> backend = make_backend(parse_backend(o.backend));
   nlohmann::json out_cases = nlohmann::json::array();
   std::vector<double> errors, secs, st_sampling, st_features, st_coarse, st_fine;
   int scored = 0, success = 0, accepted = 0, ran = 0;
@@ -57,6 +60,7 @@ void run_bench(const BenchOptions& o) {
     rs.seed = o.seed;
     rs.acceptance.tolerance_m = c.tolerance_m;
     rs.up_any_axis = !o.no_up_prior;
+    rs.backend = backend.get();
     if (o.diagnose && c.truth)
       rs.observer = [&](const char* stage, const Eigen::Matrix4d& T, double score) {
         log_info("{} {:<8} error {:8.2f} mm  score {:.3g}", name, stage, bench_error_m(c.templ, T, *c.truth) * 1000,
@@ -92,6 +96,7 @@ void run_bench(const BenchOptions& o) {
     out_cases.push_back(std::move(j));
   }
   nlohmann::json summary = {{"cases", ran},
+                            {"backend", backend->name()},
                             {"threads", threads},
                             {"seed", o.seed},
                             {"accepted", accepted},
@@ -112,7 +117,7 @@ void run_bench(const BenchOptions& o) {
     summary["success"] = success;
     summary["median_error_m"] = median(errors);
   }
-  std::cout << fmt::format("\n{} cases, {} threads: {} accepted", ran, threads, accepted);
+  std::cout << fmt::format("\n{} cases, {} threads, backend {}: {} accepted", ran, threads, backend->name(), accepted);
   if (scored > 0)
     std::cout << fmt::format("; success {}/{} (error < tolerance), median error {:.2f} mm", success, scored,
                              median(errors) * 1000);
@@ -134,6 +139,8 @@ void setup(CLI::App& app, int&) {
   sub->add_option("--json", opts->json_path, "Write {cases:[…], summary:{…}} to this file");
   sub->add_option("--filter", opts->filter, "Only cases whose name contains this text");
   sub->add_option("--seed", opts->seed, "Random seed of the registration");
+  sub->add_option("--backend", opts->backend, "FPFH, matching and scoring on: cpu (oneTBB), opencl, auto")
+      ->check(CLI::IsMember({"cpu", "opencl", "auto"}));
   sub->add_flag("--no-up-prior", opts->no_up_prior,
                 "Drop the prior that some template axis stands upright in the world (+z up)");
   sub->add_flag("--diagnose", opts->diagnose, "Log the error of every intermediate pose against the truth (stderr)");

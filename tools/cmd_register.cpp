@@ -11,6 +11,7 @@
 #include "library/error.hpp"
 #include "library/log.hpp"
 #include "library/mesh_io.hpp"
+#include "kernels/backend.hpp"
 #include "tools/command_registry.hpp"
 #include "tools/registration_report.hpp"
 #include "tools/template_source.hpp"
@@ -24,6 +25,7 @@ struct RegisterOptions {
   int threads = 0;
   std::uint64_t seed = 1;
   double tolerance = 0.02;
+  std::string backend = "cpu";
 };
 
 void run(const RegisterOptions& o) {
@@ -35,6 +37,8 @@ void run(const RegisterOptions& o) {
   rs.acceptance.tolerance_m = src.tolerance_m > 0 ? src.tolerance_m : o.tolerance;
   if (!o.up_axis.empty()) rs.up_axis = parse_axis(o.up_axis, "--up-axis");
   else if (src.up_axis) rs.up_axis = src.up_axis;
+  const std::unique_ptr<ComputeBackend> backend = make_backend(parse_backend(o.backend));
+  rs.backend = backend.get();
   RegistrationResult r;
   tbb::task_arena arena(o.threads > 0 ? o.threads : granted_cpus());
   arena.execute([&] { r = register_template(src.mesh, scan, rs); });
@@ -44,6 +48,7 @@ void run(const RegisterOptions& o) {
     j["scan"] = o.scan;
     j["seed"] = o.seed;
     j["tolerance_m"] = rs.acceptance.tolerance_m;
+    j["backend"] = backend->name();
     std::cout << j.dump(1) << "\n";
     return;
   }
@@ -72,6 +77,8 @@ void setup(CLI::App& app, int&) {
   sub->add_option("--threads", o->threads, "Threads (default: the CPUs granted)")->check(CLI::Range(1, 4096));
   sub->add_option("--tolerance", o->tolerance, "Acceptance tolerance in metres for a mesh file (a code uses its LoD)")
       ->check(CLI::PositiveNumber);
+  sub->add_option("--backend", o->backend, "FPFH, matching and scoring on: cpu (oneTBB), opencl, auto")
+      ->check(CLI::IsMember({"cpu", "opencl", "auto"}));
   sub->add_option("--up-axis", o->up_axis, "Template axis that stands upright (x, y, z, -x, …): up prior");
   sub->footer(example("jishou register --template DHRDEWS01 --scan crop.ply --json\n  "
                       "jishou register --template ../shared/bench/cases/pub01_beast_d_clean/template.ply "

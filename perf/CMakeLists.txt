@@ -7,5 +7,6 @@ foreach(src ${JISHOU_BENCHES})
   target_link_libraries(${name} PRIVATE jishou::scheduler jishou::kernels jishou::engine
     jishou::library benchmark::benchmark TBB::tbb)
   set_target_properties(${name} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/perf)
+  target_compile_definitions(${name} PRIVATE JISHOU_SHARED_DIR_DEFAULT="${PROJECT_SOURCE_DIR}/../shared")
   jishou_warnings(${name})
 endforeach()

@@ -10,6 +10,8 @@
 #include "engine/bench_case.hpp"
 #include "engine/registration.hpp"
 #include "library/atomic_file.hpp"
+#include "library/error.hpp"
+#include "library/random.hpp"
 #include "library/cpus.hpp"
 #include "library/log.hpp"
 #include "kernels/backend.hpp"
@@ -152,3 +154,70 @@ void setup(CLI::App& app, int&) {
 }  // namespace jishou::cli
 
 JISHOU_REGISTER_COMMAND(300, jishou::cli::setup);
+
+// `jishou bench-gen`: writes registration cases of the FORMAT.md layout from library templates.
+#include "engine/case_generator.hpp"
+#include "library/catalogue.hpp"
+#include "library/starter_library.hpp"
+
+namespace jishou::cli {
+namespace {
+
+struct GenOptions {
+  std::string out, library;
+  int count = 8;
+  std::uint64_t seed = 1;
+};
+
+void run_gen(const GenOptions& o) {
+  const Library lib = open_library(o.library.empty() ? std::nullopt : std::optional<std::filesystem::path>(o.library));
+  if (lib.entries.empty()) throw DataError(lib.dir / "catalogue.json", "the library has no templates");
+  // Scenario mix like the public set: clean, clutter, partial, noise, sparse, outliers, anisotropic, offsets.
+  struct Scenario {
+    const char* tag;
+    std::size_t points;
+    double noise, outliers;
+    bool clutter, partial, aniso, offset;
+  };
+  static const Scenario mix[] = {
+      {"clean", 10000, 0.003, 0.0, false, false, false, false},   {"clutter", 10000, 0.003, 0.0, true, false, false, false},
+      {"clutter-partial", 10000, 0.003, 0.0, true, true, false, false}, {"noise8", 10000, 0.008, 0.0, false, false, false, false},
+      {"sparse1k", 1000, 0.003, 0.0, false, false, false, false}, {"outliers", 10000, 0.003, 0.03, true, false, false, false},
+      {"aniso", 10000, 0.003, 0.0, false, false, true, false},    {"offset-aniso", 10000, 0.003, 0.0, true, false, true, true},
+  };
+  CounterRng rng(o.seed, 0x6E4);
+  for (int i = 0; i < o.count; ++i) {
+    const Entry& e = lib.entries[rng.below(lib.entries.size())];
+    const Scenario& sc = mix[std::size_t(i) % std::size(mix)];
+    CaseSpec spec;
+    spec.name = fmt::format("gen{:02d}_{}_{}", i + 1, e.code, sc.tag);
+    spec.seed = o.seed * 1000 + std::uint64_t(i);
+    spec.size_m = e.nominal_size_m;
+    spec.points = sc.points;
+    spec.noise_sigma_m = sc.noise;
+    spec.outlier_ratio = sc.outliers;
+    spec.clutter = sc.clutter;
+    spec.partial = sc.partial;
+    spec.anisotropic = sc.aniso;
+    spec.offset = sc.offset;
+    const BenchCase c = generate_case(load_mesh(lib, e), spec);
+    write_bench_case(c, spec, std::filesystem::path(o.out) / spec.name);
+    std::cout << fmt::format("{}  {} points\n", spec.name, c.scan.size());
+  }
+}
+
+void setup_gen(CLI::App& app, int&) {
+  auto o = std::make_shared<GenOptions>();
+  auto* sub = app.add_subcommand("bench-gen", "Generate registration cases (FORMAT.md layout) from library templates");
+  sub->add_option("--out", o->out, "Folder to write the case folders into")->required();
+  sub->add_option("--count", o->count, "Number of cases")->check(CLI::Range(1, 10000));
+  sub->add_option("--seed", o->seed, "Seed of the cases");
+  sub->add_option("--library", o->library, "Library folder (default: the starter library)");
+  sub->footer(example("jishou bench-gen --out my-cases --count 16 --seed 7 && jishou bench my-cases"));
+  sub->callback([o] { run_gen(*o); });
+}
+
+}  // namespace
+}  // namespace jishou::cli
+
+JISHOU_REGISTER_COMMAND(310, jishou::cli::setup_gen);

@@ -1,0 +1,114 @@
+// End-to-end tests of the registration chain: determinism across thread counts, survey offsets,
+// degenerate inputs, and `jishou bench` on generated cases.
+#include <gtest/gtest.h>
+#include <oneapi/tbb/task_arena.h>
+
+#include <nlohmann/json.hpp>
+
+#include "engine/bench_case.hpp"
+#include "engine/case_generator.hpp"
+#include "engine/registration.hpp"
+#include "library/atomic_file.hpp"
+#include "library/catalogue.hpp"
+#include "library/starter_library.hpp"
+#include "tests/test_support.hpp"
+
+using namespace jishou;
+
+namespace {
+const Library& starter() {
+  static const Library lib = open_library(std::nullopt);
+  return lib;
+}
+BenchCase make_case(const std::string& code, bool offset, std::uint64_t seed) {
+  const Entry* e = starter().find(code);
+  EXPECT_NE(e, nullptr) << code;
+  CaseSpec spec;
+  spec.name = code;
+  spec.seed = seed;
+  spec.size_m = e->nominal_size_m;
+  spec.offset = offset;
+  return generate_case(load_mesh(starter(), *e), spec);
+}
+RegistrationResult fit(const BenchCase& c, int threads) {
+  RegistrationSettings rs;
+  rs.up_any_axis = true;
+  RegistrationResult r;
+  tbb::task_arena(threads).execute([&] { r = register_template(c.templ, c.scan, rs); });
+  return r;
+}
+}  // namespace
+
+TEST(Registration, BitIdenticalAtOneTwoAndFourThreads) {
+  const BenchCase c = make_case(starter().entries.front().code, false, 11);
+  const auto r1 = fit(c, 1), r2 = fit(c, 2), r4 = fit(c, 4);
+  ASSERT_TRUE(r1.has_pose);
+  EXPECT_EQ(r1.T, r2.T);
+  EXPECT_EQ(r1.T, r4.T);
+  EXPECT_EQ(r1.status, r2.status);
+  EXPECT_LT(bench_error_m(c.templ, r1.T, *c.truth), 0.02);
+  EXPECT_EQ(r1.status, FitStatus::accepted) << r1.reason;
+}
+
+TEST(Registration, SurveyOffsetGivesTheSameFitAsNoOffset) {
+  BenchCase with = make_case(starter().entries[5].code, true, 12);
+  // The same scan without the offset: only the double origin changes, the float points stay.
+  BenchCase without = with;
+  const Eigen::Vector3d offset = with.scan.origin;
+  without.scan.origin.setZero();
+  const auto a = fit(with, 2), b = fit(without, 2);
+  ASSERT_TRUE(a.has_pose && b.has_pose);
+  Eigen::Matrix4d shifted = b.T;
+  shifted.topRightCorner<3, 1>() += offset;
+  // 0.1 mm: both runs see identical local floats; only the final double translation differs.
+  EXPECT_LT(bench_error_m(with.templ, a.T, shifted), 1e-4);
+  EXPECT_LT(bench_error_m(with.templ, a.T, *with.truth), 0.02);
+  EXPECT_GT(a.T(0, 3), 4e5);  // the result is in full survey coordinates
+}
+
+TEST(Registration, DegenerateInputsGetAStatusNotAPose) {
+  const Mesh templ = load_mesh(starter(), starter().entries.front());
+  RegistrationSettings rs;
+  const auto check = [&](const Cloud& scan, const std::string& why) {
+    const auto r = register_template(templ, scan, rs);
+    EXPECT_EQ(r.status, FitStatus::degenerate) << why << ": " << r.reason;
+    EXPECT_FALSE(r.has_pose) << why;
+    EXPECT_FALSE(r.reason.empty());
+  };
+  Cloud empty;
+  check(empty, "empty");
+  Cloud few;
+  for (int i = 0; i < 5; ++i) few.points.emplace_back(float(i), float(i * i), float(i % 2));
+  check(few, "five points");
+  Cloud planar, line, same;
+  for (int i = 0; i < 40; ++i)
+    for (int j = 0; j < 40; ++j) planar.points.emplace_back(i * 0.01f, j * 0.01f, 0.0f);
+  for (int i = 0; i < 500; ++i) line.points.emplace_back(i * 0.001f, 2 * i * 0.001f, 0.5f);
+  for (int i = 0; i < 500; ++i) same.points.emplace_back(1.0f, 2.0f, 3.0f);
+  check(planar, "planar");
+  check(line, "collinear");
+  check(same, "coincident");
+}
+
+TEST(BenchCli, RunsGeneratedCasesAndWritesJson) {
+  test::TempDir dir;
+  const auto gen = test::run_cli("bench-gen --out '" + (dir / "cases").string() + "' --count 3 --seed 5");
+  ASSERT_EQ(gen.exit_code, 0) << gen.err;
+  const auto r = test::run_cli("bench '" + (dir / "cases").string() + "' --threads 2 --json '" + (dir / "b.json").string() + "'");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_NE(r.out.find("success"), std::string::npos);
+  const auto j = nlohmann::json::parse(read_file(dir / "b.json"));
+  ASSERT_EQ(j["cases"].size(), 3u);
+  for (const auto& c : j["cases"]) {
+    EXPECT_TRUE(c.contains("name") && c.contains("T") && c.contains("seconds") && c.contains("status"));
+    if (!c["T"].is_null()) {
+      ASSERT_EQ(c["T"].size(), 4u);
+      EXPECT_EQ(c["T"][3][3].get<double>(), 1.0);
+    }
+  }
+  // The first generated case is the clean scenario: it must be fitted within the tolerance.
+  EXPECT_TRUE(j["cases"][0]["success"].get<bool>()) << j["cases"][0].dump();
+  EXPECT_EQ(j["summary"]["cases"].get<int>(), 3);
+  // A missing folder is missing input.
+  EXPECT_EQ(test::run_cli("bench /nonexistent/cases").exit_code, 66);
+}

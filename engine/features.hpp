@@ -30,7 +30,7 @@ void orient_away_from(std::span<const Eigen::Vector3f> points, std::span<Eigen::
 
 struct FpfhSettings {
   double radius = 0.05;        // m: neighbourhood of the SPFH and of the weighted sum
-  int max_neighbours = 64;     // nearest this many inside the radius (bounds the cost)
+  int max_neighbours = 32;     // nearest this many inside the radius (bounds the cost; 64 measured no better)
 };
 
 // The three Darboux-frame pair features (θ, α, φ) of a source/target pair, with PCL's choice of

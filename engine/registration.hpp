@@ -61,7 +61,7 @@ struct RegistrationSettings {
   ScalingIcpSettings fine;             // bounds are set from the scale estimate unless `fine_absolute`
   bool fine_absolute = false;
   double aniso_bound = 0.15;           // per-axis scale within ±this of the coarse isotropic scale
-  int fine_candidates = 4;             // coarse hypotheses refined before the best is chosen
+  int fine_candidates = 3;             // coarse hypotheses refined before the best is chosen
   double sample_keep_fraction = 0.5;   // SAC-IA samples only the scan keypoints whose best feature match is in this best fraction
   double sample_min_curvature = 0.01;  // … and whose PCA curvature λ0/Σλ is at least this (flat clutter is skipped)
   std::size_t candidate_points = 800;  // scan points in each candidate's short ICP

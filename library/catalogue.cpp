@@ -10,7 +10,6 @@
 #include "library/atomic_file.hpp"
 #include "library/error.hpp"
 #include "library/mesh_io.hpp"
-#include "library/ply.hpp"
 #include "library/sha256.hpp"
 
 namespace jishou {
@@ -164,21 +163,19 @@ std::string entry_label(std::size_t index, const std::string& code) {
   return code.empty() ? fmt::format("entry {}", index + 1) : fmt::format("entry {} ({})", index + 1, code);
 }
 
-// Parses DIR/catalogue.json. With `issues`, problems are collected and bad entries skipped;
-// without, the first problem is thrown as DataError.
-Library parse_catalogue(const fs::path& dir, std::vector<ValidationIssue>* issues) {
-  const fs::path file = dir / kCatalogueFile;
-  auto report = [&](IssueKind kind, const std::string& code, const std::string& text) {
-    if (!issues) throw DataError(file, text);
-    issues->push_back({kind, code, file.string() + ": " + text});
+// Parses catalogue JSON `text` (messages name `name`) into a library in `dir`. With `issues`,
+// problems are collected and bad entries skipped; without, the first problem is thrown as DataError.
+Library parse_catalogue_text(const std::string& text, const std::string& name, const fs::path& dir,
+                             std::vector<ValidationIssue>* issues) {
+  auto report = [&](IssueKind kind, const std::string& code, const std::string& problem) {
+    if (!issues) throw DataError(name, problem);
+    issues->push_back({kind, code, name + ": " + problem});
   };
-  if (!fs::is_directory(dir)) throw MissingInput(dir, "library folder does not exist");
-  if (!fs::exists(file)) throw MissingInput(file, "no catalogue.json in the library folder");
   Library lib;
   lib.dir = dir;
   json root;
   try {
-    root = json::parse(read_file(file));
+    root = json::parse(text);
   } catch (const json::exception& e) {
     report(IssueKind::catalogue, "", fmt::format("not valid JSON: {}", e.what()));
     return lib;
@@ -236,6 +233,14 @@ Library parse_catalogue(const fs::path& dir, std::vector<ValidationIssue>* issue
   return lib;
 }
 
+// Parses DIR/catalogue.json (see parse_catalogue_text); MissingInput when DIR or the file is absent.
+Library parse_catalogue(const fs::path& dir, std::vector<ValidationIssue>* issues) {
+  const fs::path file = dir / kCatalogueFile;
+  if (!fs::is_directory(dir)) throw MissingInput(dir, "library folder does not exist");
+  if (!fs::exists(file)) throw MissingInput(file, "no catalogue.json in the library folder");
+  return parse_catalogue_text(read_file(file), file.string(), dir, issues);
+}
+
 bool path_inside(const fs::path& inner, const fs::path& outer) {
   auto i = inner.begin();
   for (auto o = outer.begin(); o != outer.end(); ++o, ++i) {
@@ -245,30 +250,32 @@ bool path_inside(const fs::path& inner, const fs::path& outer) {
   return true;
 }
 
-// Full-precision positions of a PlyData as a Mesh in the file's own frame and units.
-Mesh mesh_from_ply(const PlyData& d, const fs::path& path) {
-  if (d.faces_invalid > 0)
+// Template meshes are read by read_mesh (any format it reads) but more strictly: a template with
+// faces that have out-of-range indices or non-finite corners is broken, not cleaned (degenerate
+// triangles are still dropped). Throws DataError naming the file.
+void refuse_cleaned_mesh(const MeshFileInfo& info, const fs::path& path) {
+  if (info.dropped_bad_index > 0)
     throw DataError(path, fmt::format("{} faces have fewer than 3 corners or out-of-range vertex indices",
-                                      d.faces_invalid));
-  if (d.positions.size() < 3) throw DataError(path, "a template mesh needs at least 3 vertices");
-  if (d.faces.empty()) throw DataError(path, "a template mesh needs faces (this file has only points)");
-  Eigen::Vector3d lo = d.positions[0], hi = d.positions[0];
-  for (std::size_t i = 0; i < d.positions.size(); ++i) {
-    if (!d.positions[i].allFinite()) throw DataError(path, fmt::format("vertex {} is not finite", i));
-    lo = lo.cwiseMin(d.positions[i]);
-    hi = hi.cwiseMax(d.positions[i]);
-  }
-  Mesh m;
-  // Keep float32 vertices near zero: far-away meshes get a double origin (millimetres kept).
-  if (lo.cwiseAbs().maxCoeff() > 1000.0 || hi.cwiseAbs().maxCoeff() > 1000.0)
-    m.origin = (0.5 * (lo + hi)).array().round().matrix();
-  m.vertices.reserve(d.positions.size());
-  for (const auto& p : d.positions) m.vertices.push_back((p - m.origin).cast<float>());
-  for (const auto& f : d.faces) {
-    for (auto idx : f)
-      if (idx >= d.positions.size()) throw DataError(path, "face index out of range");
-    m.faces.push_back(f);
-  }
+                                      info.dropped_bad_index));
+  if (info.dropped_nonfinite > 0)
+    throw DataError(path, fmt::format("{} triangles have a non-finite (NaN or infinite) corner", info.dropped_nonfinite));
+}
+
+// A library mesh from its bytes (already read for the hash), format by the file's extension.
+Mesh template_mesh_from_bytes(const std::string& bytes, const fs::path& path) {
+  std::string format = path.extension().string();
+  if (!format.empty()) format.erase(0, 1);
+  MeshFileInfo info;
+  Mesh m = read_mesh_bytes(bytes, path.string(), format, &info);
+  refuse_cleaned_mesh(info, path);
+  return m;
+}
+
+// A mesh file to import (glTF may reference buffer files beside it).
+Mesh read_template_mesh(const fs::path& path) {
+  MeshFileInfo info;
+  Mesh m = read_mesh(path, &info);
+  refuse_cleaned_mesh(info, path);
   return m;
 }
 
@@ -283,17 +290,6 @@ void to_template_frame(Mesh& m, const std::string& units, const std::string& up_
   const Eigen::Vector3d origin = conv(m.origin);
   for (auto& v : m.vertices) v = conv(v.cast<double>()).cast<float>();
   m.origin = origin;
-}
-
-Mesh read_any_mesh(const fs::path& path) {
-  std::string ext = path.extension().string();
-  for (char& c : ext) c = char(std::tolower(static_cast<unsigned char>(c)));
-  if (ext == ".ply") return read_mesh_ply(path);
-  Mesh m = read_mesh(path);
-  if (m.faces.empty()) throw DataError(path, "a template mesh needs faces (this file has none)");
-  for (std::size_t i = 0; i < m.vertices.size(); ++i)
-    if (!m.vertices[i].allFinite()) throw DataError(path, fmt::format("vertex {} is not finite", i));
-  return m;
 }
 
 double largest_extent(const Mesh& m) {
@@ -332,6 +328,10 @@ bool ValidationReport::has(IssueKind k) const {
 }
 
 Library load_library(const fs::path& dir) { return parse_catalogue(dir, nullptr); }
+
+Library parse_catalogue_json(const std::string& text, const std::string& name, const fs::path& dir) {
+  return parse_catalogue_text(text, name, dir, nullptr);
+}
 
 ojson entry_to_json(const Entry& e) {
   ojson j;
@@ -393,8 +393,6 @@ fs::path mesh_path(const Library& lib, const Entry& e) {
   return p;
 }
 
-Mesh read_mesh_ply(const fs::path& path) { return mesh_from_ply(read_ply(path), path); }
-
 Mesh load_mesh(const Library& lib, const Entry& e) {
   const fs::path p = mesh_path(lib, e);
   if (!fs::is_regular_file(p)) throw MissingInput(p, fmt::format("mesh file of {} is missing", e.code));
@@ -403,7 +401,7 @@ Mesh load_mesh(const Library& lib, const Entry& e) {
   if (digest != e.sha256)
     throw DataError(p, fmt::format("SHA-256 {} does not match the catalogue's {} for {} (file changed or corrupt)",
                                    digest, e.sha256, e.code));
-  Mesh m = mesh_from_ply(read_ply_bytes(bytes, p.string()), p);
+  Mesh m = template_mesh_from_bytes(bytes, p);
   to_template_frame(m, e.units, e.up_axis);
   return m;
 }
@@ -447,7 +445,7 @@ ValidationReport validate_library(const fs::path& dir) {
     }
     Mesh m;
     try {
-      m = mesh_from_ply(read_ply_bytes(bytes, p.string()), p);
+      m = template_mesh_from_bytes(bytes, p);
     } catch (const Error& err) {
       add(IssueKind::broken_mesh, err.what());
       continue;
@@ -492,7 +490,7 @@ Entry import_template(const fs::path& library_dir, const fs::path& mesh_file, co
   if (unit_scale(e.units) == 0.0) throw UsageError(fmt::format("units '{}' is not one of m cm mm", e.units));
   if (e.up_axis != "+z" && e.up_axis != "+y") throw UsageError(fmt::format("up axis '{}' is not one of +z +y", e.up_axis));
 
-  Mesh raw = read_any_mesh(mesh_file);
+  Mesh raw = read_template_mesh(mesh_file);
   Mesh m = raw;
   to_template_frame(m, e.units, e.up_axis);
   const double size = largest_extent(m);
@@ -510,13 +508,9 @@ Entry import_template(const fs::path& library_dir, const fs::path& mesh_file, co
     throw DataError(mesh_file, fmt::format("cannot import as {}: {}", e.code, p.text));
   }
   const fs::path dest = library_dir / e.mesh;
-  std::vector<Eigen::Vector3d> positions;
-  positions.reserve(raw.vertices.size());
-  for (std::size_t i = 0; i < raw.vertices.size(); ++i) positions.push_back(raw.vertex(i));
-  PlyWriteSettings ws;
-  ws.double_positions = !raw.origin.isZero();
+  MeshWriteSettings ws;
   ws.comment = "jishou template " + e.code + " imported from " + mesh_file.filename().string();
-  write_ply(dest, positions, {}, raw.faces, ws);
+  write_mesh(dest, raw, ws);
   e.sha256 = sha256_file_hex(dest);
   lib.entries.push_back(e);
   save_library(lib);

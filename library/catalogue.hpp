@@ -129,6 +129,9 @@ inline constexpr const char* kCatalogueFile = "catalogue.json";
 // Loads DIR/catalogue.json, checking its schema: DataError names catalogue.json, the entry and the
 // field; MissingInput when DIR or the file is absent. Does not read the meshes.
 Library load_library(const std::filesystem::path& dir);
+// The same checks on catalogue JSON in memory (fuzzing, embedded data): DataError names `name`,
+// the entry and the field; the result's dir is `dir`.
+Library parse_catalogue_json(const std::string& text, const std::string& name, const std::filesystem::path& dir = {});
 // Writes lib.dir/catalogue.json atomically (after checking every entry as load_library would).
 void save_library(const Library& lib);
 // JSON of one entry / the whole catalogue (the catalogue.json schema).
@@ -137,11 +140,9 @@ nlohmann::ordered_json library_to_json(const Library& lib);
 
 // The mesh file of an entry, resolved inside the library; DataError when the path leaves it.
 std::filesystem::path mesh_path(const Library& lib, const Entry& e);
-// Reads an entry's mesh, checks its hash and content, converts to metres and z up.
+// Reads an entry's mesh (any format read_mesh reads), checks its hash and content (no faces with
+// bad indices or non-finite corners), converts to metres and z up.
 Mesh load_mesh(const Library& lib, const Entry& e);
-// Reads a PLY file as a Mesh (no hash check); DataError when it has no faces, non-finite
-// coordinates or faces with out-of-range indices.
-Mesh read_mesh_ply(const std::filesystem::path& path);
 
 // Everything wrong with a library folder, one issue per problem found.
 enum class IssueKind { catalogue, bad_code, duplicate_code, bad_field, path_escape, missing_mesh, broken_mesh,

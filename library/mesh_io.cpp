@@ -302,7 +302,7 @@ Mesh read_mesh_bytes(const std::string& bytes, const std::string& name, const st
 
 std::string write_glb_bytes(const Mesh& mesh) { return glb_bytes(mesh, "GLB output"); }
 
-void write_mesh(const std::filesystem::path& path, const Mesh& mesh) {
+void write_mesh(const std::filesystem::path& path, const Mesh& mesh, const MeshWriteSettings& write_settings) {
   const std::string ext = lower(path.extension().string());
   if (ext == ".glb") {
     const std::string bytes = glb_bytes(mesh, path.string());
@@ -313,6 +313,7 @@ void write_mesh(const std::filesystem::path& path, const Mesh& mesh) {
     for (std::size_t i = 0; i < positions.size(); ++i) positions[i] = mesh.vertex(i);
     PlyWriteSettings settings;
     settings.double_positions = mesh.origin != Eigen::Vector3d::Zero();
+    settings.comment = write_settings.comment;
     write_ply(path, positions, {}, mesh.faces, settings);
   } else {
     throw UsageError(fmt::format("{}: cannot write mesh format '{}' (expected .ply or .glb)", path.string(), ext));

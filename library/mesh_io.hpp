@@ -38,7 +38,10 @@ Mesh read_mesh_bytes(const std::string& bytes, const std::string& name, const st
 // Writes .ply (binary little endian; origin folded into double positions when non-zero, float
 // otherwise) or .glb (see write_glb_bytes), atomically. UsageError for another extension, an
 // empty mesh, a face index out of range or a non-finite vertex.
-void write_mesh(const std::filesystem::path& path, const Mesh& mesh);
+struct MeshWriteSettings {
+  std::string comment;  // PLY: one "comment" header line (provenance); GLB: not written
+};
+void write_mesh(const std::filesystem::path& path, const Mesh& mesh, const MeshWriteSettings& settings = {});
 
 // A glTF 2.0 binary: one node (translation = mesh.origin, omitted when zero) holding one mesh,
 // float POSITION with min/max, UNSIGNED_INT indices, mode TRIANGLES. Same checks as write_mesh.

@@ -12,7 +12,7 @@
 
 #include "library/error.hpp"
 #include "library/log.hpp"
-#include "library/ply.hpp"
+#include "library/mesh_io.hpp"
 #include "library/sha256.hpp"
 #include "library/starter_shapes.hpp"
 
@@ -255,13 +255,10 @@ Library write_starter_library(const fs::path& dir) {
   std::vector<StarterTemplate> templates = generate_starter_templates();
   tbb::parallel_for(std::size_t(0), templates.size(), [&](std::size_t i) {
     StarterTemplate& t = templates[i];
-    std::vector<Eigen::Vector3d> positions;
-    positions.reserve(t.mesh.vertices.size());
-    for (const auto& v : t.mesh.vertices) positions.push_back(v.cast<double>());
-    PlyWriteSettings ws;
+    MeshWriteSettings ws;
     ws.comment = fmt::format("jishou {} template {}", kStarterVersion, t.entry.code);
     const fs::path file = dir / t.entry.mesh;
-    write_ply(file, positions, {}, t.mesh.faces, ws);
+    write_mesh(file, t.mesh, ws);  // zero origin: float positions
     t.entry.sha256 = sha256_file_hex(file);
   });
   Library lib;

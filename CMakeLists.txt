@@ -64,6 +64,12 @@ add_subdirectory(kernels)
 add_subdirectory(scheduler)
 add_subdirectory(tools)
 
+# Meshes and helpers shared by the tests and the benchmarks (tests/fixtures.hpp).
+if(JISHOU_BUILD_TESTS OR JISHOU_BUILD_PERF)
+  add_library(jishou_fixtures STATIC tests/fixtures.cpp)
+  target_link_libraries(jishou_fixtures PUBLIC jishou::library)
+  jishou_warnings(jishou_fixtures)
+endif()
 if(JISHOU_BUILD_TESTS)
   enable_testing()
   add_subdirectory(tests)

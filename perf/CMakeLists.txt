@@ -5,7 +5,7 @@ foreach(src ${JISHOU_BENCHES})
   get_filename_component(name ${src} NAME_WE)
   add_executable(${name} ${src})
   target_link_libraries(${name} PRIVATE jishou::scheduler jishou::kernels jishou::engine
-    jishou::library benchmark::benchmark TBB::tbb)
+    jishou::library jishou_fixtures benchmark::benchmark TBB::tbb)
   set_target_properties(${name} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/perf)
   jishou_warnings(${name})
 endforeach()

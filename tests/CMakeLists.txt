@@ -1,15 +1,19 @@
 # One GoogleTest executable per *_test.cpp file, each test registered with CTest.
 find_package(GTest REQUIRED)
 include(GoogleTest)
+# test_support.cpp once for all test executables (run_cli needs the CLI's path, shared_dir ../shared).
+add_library(jishou_test_support STATIC test_support.cpp)
+target_link_libraries(jishou_test_support PUBLIC jishou_fixtures GTest::gtest)
+target_compile_definitions(jishou_test_support PRIVATE
+  JISHOU_SHARED_DIR="${PROJECT_SOURCE_DIR}/../shared"
+  JISHOU_CLI="$<TARGET_FILE:jishou>")
+jishou_warnings(jishou_test_support)
 file(GLOB JISHOU_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_test.cpp)
 foreach(src ${JISHOU_TESTS})
   get_filename_component(name ${src} NAME_WE)
-  add_executable(${name} ${src} test_support.cpp)
-  target_link_libraries(${name} PRIVATE jishou::scheduler jishou::kernels jishou::engine
+  add_executable(${name} ${src})
+  target_link_libraries(${name} PRIVATE jishou_test_support jishou::scheduler jishou::kernels jishou::engine
     jishou::library GTest::gtest GTest::gtest_main TBB::tbb)
-  target_compile_definitions(${name} PRIVATE
-    JISHOU_SHARED_DIR="${PROJECT_SOURCE_DIR}/../shared"
-    JISHOU_CLI="$<TARGET_FILE:jishou>")
   add_dependencies(${name} jishou)
   jishou_warnings(${name})
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)

@@ -12,6 +12,7 @@
 #include "library/error.hpp"
 #include "library/ply.hpp"
 #include "library/sha256.hpp"
+#include "tests/fixtures.hpp"
 #include "tests/test_support.hpp"
 
 using namespace jishou;
@@ -20,15 +21,7 @@ using json = nlohmann::json;
 
 namespace {
 
-// A closed box with its base at z = 0, centred in x and y.
-Mesh box(double x, double y, double z) {
-  Mesh m;
-  for (int i = 0; i < 8; ++i)
-    m.vertices.emplace_back(float((i & 1 ? 0.5 : -0.5) * x), float((i & 2 ? 0.5 : -0.5) * y), float(i & 4 ? z : 0.0));
-  m.faces = {{0, 2, 1}, {1, 2, 3}, {4, 5, 6}, {5, 7, 6}, {0, 1, 4}, {1, 5, 4},
-             {2, 6, 3}, {3, 6, 7}, {0, 4, 2}, {2, 4, 6}, {1, 3, 5}, {3, 7, 5}};
-  return m;
-}
+Mesh box(double x, double y, double z) { return test::template_box(x, y, z); }
 
 void write_box(const fs::path& p, const Mesh& m, double scale = 1.0) {
   std::vector<Eigen::Vector3d> pos;
@@ -36,48 +29,8 @@ void write_box(const fs::path& p, const Mesh& m, double scale = 1.0) {
   write_ply(p, pos, {}, m.faces);
 }
 
-Entry make_entry(const std::string& code, Category c, Beast b, double size, const std::string& mesh) {
-  Entry e;
-  e.code = code;
-  e.names = {"test " + code, "ceshi", "测试"};
-  e.category = c;
-  e.beast = b;
-  e.lod = 300;
-  e.nominal_size_m = size;
-  e.proportion_rule = proportion_rule_for(c).id;
-  e.location = "ridge";
-  e.function = "test";
-  e.cultural_note = "none";
-  e.mesh = mesh;
-  return e;
-}
-
-// Three templates that keep their rules: a zou shou (x/z 0.5), a tao shou (1.4 : 1 : 1), a tile end.
-Library small_library(const fs::path& dir) {
-  fs::create_directories(dir / "meshes");
-  Library lib;
-  lib.dir = dir;
-  lib.name = "test library";
-  struct Item {
-    const char* code;
-    Category c;
-    Beast b;
-    Mesh m;
-  };
-  const Item items[] = {{"SARDEZS01", Category::zou_shou, Beast::dragon, box(0.1, 0.08, 0.2)},
-                        {"SHRDETS01", Category::tao_shou, Beast::none, box(0.42, 0.3, 0.3)},
-                        {"SHRTIGT01", Category::other, Beast::none, box(0.18, 0.1, 0.1)}};
-  for (const auto& it : items) {
-    const std::string rel = std::string("meshes/") + it.code + ".ply";
-    write_box(dir / rel, it.m);
-    const auto [lo, hi] = it.m.local_bounds();
-    Entry e = make_entry(it.code, it.c, it.b, double((hi - lo).maxCoeff()), rel);
-    e.sha256 = sha256_file_hex(dir / rel);
-    lib.entries.push_back(e);
-  }
-  save_library(lib);
-  return lib;
-}
+// Three templates that keep their rules: SARDEZS01, SHRDETS01, SHRTIGT01 (see tests/fixtures.hpp).
+Library small_library(const fs::path& dir) { return test::write_small_library(dir); }
 
 json read_catalogue(const fs::path& dir) { return json::parse(read_file(dir / kCatalogueFile)); }
 void write_catalogue(const fs::path& dir, const json& j) { write_text_atomic(dir / kCatalogueFile, j.dump(2)); }
@@ -449,10 +402,7 @@ TEST(Import, AddsAConvertedHashedEntry) {
   small_library(dir.path());
   // An OBJ file (converted to binary PLY on import), a zou shou lion of 0.3 m.
   const fs::path obj = dir / "lion.obj";
-  std::ostringstream s;
-  for (const auto& v : box(0.15, 0.1, 0.3).vertices) s << "v " << v.x() << " " << v.y() << " " << v.z() << "\n";
-  for (const auto& f : box(1, 1, 1).faces) s << "f " << f[0] + 1 << " " << f[1] + 1 << " " << f[2] + 1 << "\n";
-  test::write_bytes(obj, s.str());
+  test::write_bytes(obj, test::obj_text(box(0.15, 0.1, 0.3)));
   ImportSpec spec;
   spec.code = "SARDEZS02";
   spec.beast = Beast::lion;

@@ -10,62 +10,18 @@
 #include <cstdio>
 #include <cstring>
 #include <limits>
-#include <map>
 #include <numbers>
 
 #include "engine/embree_scene.hpp"
 #include "library/error.hpp"
 #include "library/random.hpp"
+#include "tests/fixtures.hpp"
 
 namespace jishou {
 namespace {
 
-// Axis-aligned cube [-h, h]^3, 12 triangles with outward (v1-v0)x(v2-v0) normals.
-Mesh cube(float h = 0.5f) {
-  Mesh m;
-  for (int i = 0; i < 8; ++i) m.vertices.emplace_back(i & 1 ? h : -h, i & 2 ? h : -h, i & 4 ? h : -h);
-  // Quads (counter-clockwise seen from outside) split into two triangles each.
-  const int quads[6][4] = {{0, 2, 3, 1}, {4, 5, 7, 6}, {0, 1, 5, 4}, {2, 6, 7, 3}, {0, 4, 6, 2}, {1, 3, 7, 5}};
-  for (const auto& q : quads) {
-    m.faces.push_back({std::uint32_t(q[0]), std::uint32_t(q[1]), std::uint32_t(q[2])});
-    m.faces.push_back({std::uint32_t(q[0]), std::uint32_t(q[2]), std::uint32_t(q[3])});
-  }
-  return m;
-}
-
-// Icosphere of radius r (unit icosahedron subdivided `levels` times, vertices on the sphere).
-Mesh icosphere(int levels, float r = 1.0f) {
-  const float t = (1.0f + std::sqrt(5.0f)) / 2.0f;
-  Mesh m;
-  for (const auto& v : {Eigen::Vector3f(-1, t, 0), Eigen::Vector3f(1, t, 0), Eigen::Vector3f(-1, -t, 0),
-                        Eigen::Vector3f(1, -t, 0), Eigen::Vector3f(0, -1, t), Eigen::Vector3f(0, 1, t),
-                        Eigen::Vector3f(0, -1, -t), Eigen::Vector3f(0, 1, -t), Eigen::Vector3f(t, 0, -1),
-                        Eigen::Vector3f(t, 0, 1), Eigen::Vector3f(-t, 0, -1), Eigen::Vector3f(-t, 0, 1)})
-    m.vertices.push_back(v.normalized() * r);
-  m.faces = {{0, 11, 5}, {0, 5, 1},  {0, 1, 7},   {0, 7, 10}, {0, 10, 11}, {1, 5, 9}, {5, 11, 4},
-             {11, 10, 2}, {10, 7, 6}, {7, 1, 8},  {3, 9, 4},  {3, 4, 2},   {3, 2, 6}, {3, 6, 8},
-             {3, 8, 9},  {4, 9, 5},  {2, 4, 11},  {6, 2, 10}, {8, 6, 7},   {9, 8, 1}};
-  for (int l = 0; l < levels; ++l) {
-    std::vector<std::array<std::uint32_t, 3>> next;
-    std::map<std::pair<std::uint32_t, std::uint32_t>, std::uint32_t> mid;
-    auto midpoint = [&](std::uint32_t a, std::uint32_t b) {
-      const auto key = std::minmax(a, b);
-      auto it = mid.find(key);
-      if (it != mid.end()) return it->second;
-      m.vertices.push_back((m.vertices[a] + m.vertices[b]).normalized() * r);
-      return mid[key] = std::uint32_t(m.vertices.size() - 1);
-    };
-    for (const auto& f : m.faces) {
-      const std::uint32_t a = midpoint(f[0], f[1]), b = midpoint(f[1], f[2]), c = midpoint(f[2], f[0]);
-      next.push_back({f[0], a, c});
-      next.push_back({f[1], b, a});
-      next.push_back({f[2], c, b});
-      next.push_back({a, b, c});
-    }
-    m.faces = std::move(next);
-  }
-  return m;
-}
+Mesh cube(float h = 0.5f) { return test::cube_mesh(h); }
+Mesh icosphere(int levels, float r = 1.0f) { return test::icosphere_mesh(levels, r); }
 
 // Distance from p to triangle (a, b, c), by projection and, outside, the closest edge point.
 double point_triangle_distance(const Eigen::Vector3d& p, const Eigen::Vector3d& a, const Eigen::Vector3d& b,

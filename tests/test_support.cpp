@@ -1,12 +1,13 @@
 #include "tests/test_support.hpp"
 
+#include "tests/fixtures.hpp"
+
 #include <sys/wait.h>
 #include <unistd.h>
 
 #include <atomic>
 #include <cstdlib>
 #include <fstream>
-#include <sstream>
 
 namespace jishou::test {
 namespace fs = std::filesystem;
@@ -31,13 +32,6 @@ std::optional<fs::path> shared_dir() {
   return std::nullopt;
 }
 
-static std::string slurp(const fs::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  std::ostringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
-
 CliResult run_cli(const std::string& args) {
   TempDir tmp;
   const std::string cmd = std::string("'") + JISHOU_CLI + "' " + args + " >'" + (tmp / "out").string() +
@@ -45,8 +39,8 @@ CliResult run_cli(const std::string& args) {
   const int status = std::system(cmd.c_str());
   CliResult r;
   r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
-  r.out = slurp(tmp / "out");
-  r.err = slurp(tmp / "err");
+  r.out = file_bytes(tmp / "out");
+  r.err = file_bytes(tmp / "err");
   return r;
 }
 

@@ -1,37 +1,24 @@
 // `jishou sample` end to end: mesh file in, PLY cloud out, summary on stdout, exit codes.
 #include <gtest/gtest.h>
 
-#include <cmath>
-#include <fstream>
-#include <nlohmann/json.hpp>
-#include <sstream>
+#include <stdlib.h>
 
+#include <algorithm>
+#include <cmath>
+#include <nlohmann/json.hpp>
+
+#include "library/catalogue.hpp"
 #include "library/mesh_io.hpp"
 #include "library/ply.hpp"
+#include "library/starter_library.hpp"
+#include "tests/fixtures.hpp"
 #include "tests/test_support.hpp"
 
 namespace jishou {
 namespace {
 
 // Cube [-0.5, 0.5]^3 shifted to survey coordinates: the output must keep millimetres.
-Mesh survey_cube(const Eigen::Vector3d& at) {
-  Mesh m;
-  m.origin = at;
-  for (int i = 0; i < 8; ++i) m.vertices.emplace_back(i & 1 ? 0.5f : -0.5f, i & 2 ? 0.5f : -0.5f, i & 4 ? 0.5f : -0.5f);
-  const int quads[6][4] = {{0, 2, 3, 1}, {4, 5, 7, 6}, {0, 1, 5, 4}, {2, 6, 7, 3}, {0, 4, 6, 2}, {1, 3, 7, 5}};
-  for (const auto& q : quads) {
-    m.faces.push_back({std::uint32_t(q[0]), std::uint32_t(q[1]), std::uint32_t(q[2])});
-    m.faces.push_back({std::uint32_t(q[0]), std::uint32_t(q[2]), std::uint32_t(q[3])});
-  }
-  return m;
-}
-
-std::string slurp(const std::filesystem::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  std::ostringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
+Mesh survey_cube(const Eigen::Vector3d& at) { return test::cube_mesh(0.5f, at); }
 
 TEST(CmdSample, AreaSamplingOfASurveyPlacedCube) {
   test::TempDir dir;
@@ -57,7 +44,7 @@ TEST(CmdSample, AreaSamplingOfASurveyPlacedCube) {
   const auto again = test::run_cli("sample '" + (dir / "cube.ply").string() + "' --points 2000 --seed 5 --out '" +
                                    (dir / "again.ply").string() + "'");
   ASSERT_EQ(again.exit_code, 0) << again.err;
-  EXPECT_EQ(slurp(dir / "out.ply"), slurp(dir / "again.ply"));
+  EXPECT_EQ(test::file_bytes(dir / "out.ply"), test::file_bytes(dir / "again.ply"));
   EXPECT_NE(again.out.find("points 2000"), std::string::npos) << again.out;
 }
 
@@ -81,6 +68,95 @@ TEST(CmdSample, VirtualScanAndSpacing) {
   // N = round(ln2 * 6 / (pi * 0.03^2)) = 1471; measured median within 15 % (see sampling_test).
   EXPECT_EQ(js["points"].get<int>(), 1471);
   EXPECT_NEAR(js["median_spacing_m"].get<double>(), 0.03, 0.15 * 0.03);
+}
+
+TEST(CmdSample, LibraryCodeFromALibraryFolder) {
+  test::TempDir dir;
+  test::write_small_library(dir / "lib");
+  const std::string lib = " --library '" + (dir / "lib").string() + "'";
+  const auto r = test::run_cli("sample SARDEZS01 --points 3000 --seed 2 --out '" + (dir / "lion.ply").string() +
+                               "' --json" + lib);
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const auto j = nlohmann::json::parse(r.out);
+  EXPECT_EQ(j["input"].get<std::string>(), "SARDEZS01");
+  // The template is a 0.1 x 0.08 x 0.2 m box: area 2 (0.008 + 0.02 + 0.016) = 0.088 m^2 (float
+  // corners: 1e-7 relative).
+  EXPECT_NEAR(j["area_m2"].get<double>(), 0.088, 1e-7);
+  const PlyData ply = read_ply(dir / "lion.ply");
+  ASSERT_EQ(ply.positions.size(), 3000u);
+  EXPECT_EQ(ply.position_type, "float");  // template-frame coordinates fit float32
+  for (const auto& p : ply.positions) {
+    // On the box surface (template frame: centred in x, y; base at z = 0) to float precision.
+    const double dx = 0.05 - std::abs(p.x()), dy = 0.04 - std::abs(p.y()), dz = std::min(p.z(), 0.2 - p.z());
+    ASSERT_GE(std::min({dx, dy, dz}), -1e-6) << p.transpose();
+    ASSERT_LE(std::min({dx, dy, dz}), 1e-6) << p.transpose();
+  }
+  // A virtual scan of another code of the same library.
+  const auto scan = test::run_cli("sample SHRDETS01 --views 2 --rays 2500 --out '" + (dir / "ts.ply").string() +
+                                  "' --json" + lib);
+  ASSERT_EQ(scan.exit_code, 0) << scan.err;
+  EXPECT_GT(nlohmann::json::parse(scan.out)["points"].get<int>(), 500);
+  // A malformed code names the bad block (exit 65), an unknown one the library (exit 65).
+  const auto bad = test::run_cli("sample SXRDEZS01 --points 10 --out '" + (dir / "x.ply").string() + "'" + lib);
+  EXPECT_EQ(bad.exit_code, 65);
+  EXPECT_NE(bad.err.find("roof type 'SX'"), std::string::npos) << bad.err;
+  const auto unknown = test::run_cli("sample SARDEZS09 --points 10 --out '" + (dir / "x.ply").string() + "'" + lib);
+  EXPECT_EQ(unknown.exit_code, 65);
+  EXPECT_NE(unknown.err.find("no such code"), std::string::npos) << unknown.err;
+  EXPECT_FALSE(std::filesystem::exists(dir / "x.ply"));
+}
+
+TEST(CmdSample, PlacedAndTurnedIntoSurveyCoordinates) {
+  test::TempDir dir;
+  test::write_small_library(dir / "lib");
+  const Eigen::Vector3d at(500000.0, 4400000.0, 50.0);
+  const auto r = test::run_cli("sample SARDEZS01 --points 2000 --at 500000 4400000 50 --yaw 90 --out '" +
+                               (dir / "placed.ply").string() + "' --json --library '" + (dir / "lib").string() + "'");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const PlyData ply = read_ply(dir / "placed.ply");
+  ASSERT_EQ(ply.positions.size(), 2000u);
+  EXPECT_EQ(ply.position_type, "double");  // survey coordinates: float32 would lose millimetres
+  Eigen::Vector3d lo = Eigen::Vector3d::Constant(1e300), hi = -lo;
+  for (const auto& p : ply.positions) {
+    // The 0.1 (x) by 0.08 (y) box turned by 90 degrees: 0.08 along x, 0.1 along y, base at z = 50 m.
+    const Eigen::Vector3d q = p - at;
+    const double dx = 0.04 - std::abs(q.x()), dy = 0.05 - std::abs(q.y()), dz = std::min(q.z(), 0.2 - q.z());
+    ASSERT_NEAR(std::min({dx, dy, dz}), 0.0, 1e-6) << q.transpose();  // on the surface to float precision
+    lo = lo.cwiseMin(q);
+    hi = hi.cwiseMax(q);
+  }
+  // 2000 samples reach the box edges to within a few millimetres.
+  EXPECT_NEAR(hi.x() - lo.x(), 0.08, 0.005);
+  EXPECT_NEAR(hi.y() - lo.y(), 0.10, 0.005);
+  const auto bad = test::run_cli("sample SARDEZS01 --points 10 --at 1 2 --out '" + (dir / "x.ply").string() +
+                                 "' --library '" + (dir / "lib").string() + "'");
+  EXPECT_EQ(bad.exit_code, 2);  // --at takes three values
+}
+
+TEST(CmdSample, LibraryCodeFromTheStarterLibrary) {
+  test::TempDir dir;
+  ::setenv("JISHOU_CACHE_DIR", (dir / "cache").c_str(), 1);  // a private starter library cache
+  const auto r = test::run_cli("sample DHRDEWS01 --points 5000 --out '" + (dir / "wen.ply").string() + "' --json");
+  const std::filesystem::path cache = starter_cache_dir();
+  ::unsetenv("JISHOU_CACHE_DIR");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const Library lib = load_library(cache);  // `sample` materialised the starter library there
+  ASSERT_NE(lib.find("DHRDEWS01"), nullptr);
+  const double nominal = lib.find("DHRDEWS01")->nominal_size_m;
+  const auto j = nlohmann::json::parse(r.out);
+  EXPECT_EQ(j["points"].get<int>(), 5000);
+  const PlyData ply = read_ply(dir / "wen.ply");
+  ASSERT_EQ(ply.positions.size(), 5000u);
+  // The template stands on z = 0 (metres); a wen shou is taller than wide (7:10), so its height
+  // is the nominal size (largest extent); area samples reach within 1/2 of it at least.
+  double zmin = 1e9, zmax = -1e9;
+  for (const auto& p : ply.positions) {
+    zmin = std::min(zmin, p.z());
+    zmax = std::max(zmax, p.z());
+  }
+  EXPECT_GE(zmin, -1e-4);
+  EXPECT_LE(zmax, nominal + 1e-4);
+  EXPECT_GT(zmax, 0.5 * nominal);
 }
 
 TEST(CmdSample, BadInputsGiveExitCodesAndNameTheFile) {

@@ -1,4 +1,5 @@
-// `jishou sample`: a template mesh -> point cloud, by area-uniform sampling or by virtual scanning.
+// `jishou sample`: a template (mesh file or library code) -> point cloud, by area-uniform sampling
+// or by virtual scanning; written as binary PLY (double x/y/z when survey coordinates need it).
 #include <fmt/format.h>
 
 #include <chrono>
@@ -8,17 +9,18 @@
 #include <nlohmann/json.hpp>
 #include <numbers>
 
+#include "engine/cloud_io.hpp"
 #include "engine/sampling.hpp"
 #include "library/error.hpp"
 #include "library/log.hpp"
-#include "library/mesh_io.hpp"
-#include "library/ply.hpp"
 #include "tools/command_registry.hpp"
+#include "tools/template_source.hpp"
 
 namespace {
 
 struct Options {
   std::string input;
+  std::string library;  // empty: the starter library
   std::size_t points = 0;
   double spacing = 0.0;
   int views = 0;
@@ -27,6 +29,8 @@ struct Options {
   std::size_t rays = 40000;
   double noise = 0.0;
   std::uint64_t seed = 1;
+  std::vector<double> at;  // survey position of the template origin (3 values) or empty
+  double yaw = 0.0;        // rotation about the template's z axis (degrees)
   std::string out;
   bool json = false;
 };
@@ -39,15 +43,31 @@ void run(const Options& o) {
   if (o.views == 0 && (o.points > 0) == (o.spacing > 0.0))
     throw UsageError("area sampling needs exactly one of --points N or --spacing S");
   if (o.spacing < 0.0 || !std::isfinite(o.spacing)) throw UsageError("--spacing must be > 0");
-  if (!fs::exists(o.input))
-    throw MissingInput(o.input, "no such mesh file (library codes are not supported by `jishou sample` yet)");
-  MeshFileInfo info;
-  const Mesh mesh = read_mesh(o.input, &info);
+  const cli::TemplateSource src = cli::resolve_template(o.input, o.library);
+  Mesh mesh = src.mesh;
+  // Pose: the scan of a template placed in a survey, turned by --yaw about z and moved to --at.
+  if (!std::isfinite(o.yaw)) throw UsageError("--yaw must be a finite angle in degrees");
+  if (o.yaw != 0.0) {
+    const double a = o.yaw * std::numbers::pi / 180.0, c = std::cos(a), s = std::sin(a);
+    for (auto& v : mesh.vertices) {
+      const double x = v.x(), y = v.y();
+      v = Eigen::Vector3f(float(c * x - s * y), float(s * x + c * y), v.z());
+    }
+    mesh.origin = Eigen::Vector3d(c * mesh.origin.x() - s * mesh.origin.y(), s * mesh.origin.x() + c * mesh.origin.y(),
+                                  mesh.origin.z());
+  }
+  if (!o.at.empty()) {
+    const Eigen::Vector3d at(o.at[0], o.at[1], o.at[2]);
+    if (!at.allFinite()) throw UsageError("--at needs three finite coordinates");
+    mesh.origin += at;
+  }
 
   Cloud cloud;
   nlohmann::json j;
   j["input"] = o.input;
   j["seed"] = o.seed;
+  if (!o.at.empty()) j["at"] = o.at;
+  j["yaw_deg"] = o.yaw;
   j["area_m2"] = mesh.area();
   if (o.views == 0) {
     if (o.noise != 0.0) throw UsageError("--noise applies to virtual scans only (give --views K)");
@@ -84,12 +104,7 @@ void run(const Options& o) {
   }
   if (cloud.size() >= 2) j["median_spacing_m"] = median_spacing(cloud, 20000, o.seed);
 
-  std::vector<Eigen::Vector3d> full(cloud.size());
-  for (std::size_t i = 0; i < cloud.size(); ++i) full[i] = cloud.point(i);
-  PlyWriteSettings ws;
-  ws.double_positions = !cloud.origin.isZero();  // survey-sized coordinates need double
-  ws.comment = fmt::format("jishou sample {} seed {}", fs::path(o.input).filename().string(), o.seed);
-  write_ply(o.out, full, cloud.normals, {}, ws);
+  write_cloud_ply(o.out, cloud);
 
   const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   j["points"] = cloud.size();
@@ -109,8 +124,12 @@ void run(const Options& o) {
 
 void setup(CLI::App& app, int&) {
   auto opts = std::make_shared<Options>();
-  auto* sub = app.add_subcommand("sample", "Turn a template mesh into a point cloud (area sampling or virtual scan)");
-  sub->add_option("mesh", opts->input, "Mesh file (.obj .ply .stl .off .gltf .glb)")->required();
+  auto* sub = app.add_subcommand("sample", "Turn a template (library code or mesh file) into a point cloud (area "
+                                           "sampling or virtual scan)");
+  sub->add_option("TEMPLATE", opts->input,
+                  "Library code (e.g. SARDEZS04) or mesh file (.obj .ply .stl .off .gltf .glb)")
+      ->required();
+  sub->add_option("--library", opts->library, "Library folder for a code (default: the starter library)");
   auto* pts = sub->add_option("--points", opts->points,
                               "Area mode: number of samples. Scan mode: keep at most N hits");
   auto* sp = sub->add_option("--spacing", opts->spacing,
@@ -126,9 +145,13 @@ void setup(CLI::App& app, int&) {
   sub->add_option("--noise", opts->noise, "Scan mode: Gaussian noise sigma per coordinate (m)")
       ->check(CLI::NonNegativeNumber);
   sub->add_option("--seed", opts->seed, "Random seed (same seed, same cloud)")->capture_default_str();
+  sub->add_option("--at", opts->at, "Place the template origin at X Y Z (survey coordinates, m)")->expected(3);
+  sub->add_option("--yaw", opts->yaw, "Turn the template about its z axis first (degrees)");
   sub->add_option("--out", opts->out, "Output cloud (.ply, binary, with normals)")->required();
   sub->add_flag("--json", opts->json, "Print the summary as JSON");
-  sub->footer(jishou::cli::example("jishou sample lion.ply --spacing 0.005 --views 6 --noise 0.001 --out lion_scan.ply"));
+  sub->footer(jishou::cli::example("jishou sample SARDEZS04 --spacing 0.005 --views 6 --noise 0.001 --at 500000 "
+                                   "4400000 50 --yaw 30 --out lion_scan.ply") +
+              "  jishou sample lion.obj --points 100000 --out lion_cloud.ply\n");
   sub->callback([opts] { run(*opts); });
 }
 

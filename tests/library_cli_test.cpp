@@ -9,6 +9,7 @@
 #include "library/catalogue.hpp"
 #include "library/mesh_io.hpp"
 #include "library/starter_library.hpp"
+#include "tests/fixtures.hpp"
 #include "tests/test_support.hpp"
 
 using namespace jishou;
@@ -157,6 +158,46 @@ TEST_F(LibraryCli, ImportIntoACopy) {
                                  " --library '" + copy.string() + "'");
   EXPECT_EQ(dup.exit_code, 65);
   EXPECT_NE(dup.err.find("already in the library"), std::string::npos) << dup.err;
+}
+
+TEST_F(LibraryCli, ImportAcceptsEveryMeshFormat) {
+  // One zou shou box (x/z = 0.5, inside the 0.4-0.6 rule) written as OBJ, STL, OFF and GLB, each
+  // imported under its own code into a small library, converted to binary PLY and validated.
+  const fs::path dir = tmp_->path() / "formats";
+  test::write_small_library(dir / "lib");
+  const Mesh box = test::template_box(0.12, 0.1, 0.24);
+  test::write_bytes(dir / "beast.obj", test::obj_text(box));
+  test::write_bytes(dir / "beast.stl", test::stl_ascii_text(box));
+  test::write_bytes(dir / "beast.off", test::off_text(box));
+  write_mesh(dir / "beast.glb", box);
+  const std::pair<const char*, const char*> cases[] = {
+      {"beast.obj", "SARDEZS02"}, {"beast.stl", "SARDEZS03"}, {"beast.off", "SARDEZS04"}, {"beast.glb", "SARDEZS05"}};
+  for (const auto& [file, code] : cases) {
+    const auto r = test::run_cli("library import '" + (dir / file).string() + "' --code " + code +
+                                 " --beast lion --library '" + (dir / "lib").string() + "'");
+    ASSERT_EQ(r.exit_code, 0) << file << ": " << r.err;
+    const json j = json::parse(r.out);
+    EXPECT_EQ(j["mesh"], std::string("meshes/") + code + ".ply") << file;
+    EXPECT_NEAR(j["nominal_size_m"].get<double>(), 0.24, 1e-6) << file;  // measured largest extent
+  }
+  const Library l = load_library(dir / "lib");
+  ASSERT_EQ(l.entries.size(), 7u);
+  for (const auto& [file, code] : cases) {
+    ASSERT_NE(l.find(code), nullptr) << file;
+    const Mesh m = load_mesh(l, *l.find(code));
+    EXPECT_EQ(m.faces.size(), 12u) << file;  // STL corners merged back to 8 vertices
+    EXPECT_EQ(m.vertices.size(), 8u) << file;
+    const auto [lo, hi] = m.local_bounds();
+    EXPECT_NEAR(double(hi.z() - lo.z()), 0.24, 1e-6) << file;
+    EXPECT_NEAR(double(hi.x() - lo.x()), 0.12, 1e-6) << file;
+  }
+  EXPECT_EQ(test::run_cli("library validate --library '" + (dir / "lib").string() + "'").exit_code, 0);
+  // A mesh format jishou does not read: usage error naming the extension.
+  test::write_bytes(dir / "beast.3ds", "not a mesh");
+  const auto bad = test::run_cli("library import '" + (dir / "beast.3ds").string() +
+                                 "' --code SARDEZS06 --beast lion --library '" + (dir / "lib").string() + "'");
+  EXPECT_EQ(bad.exit_code, 2);
+  EXPECT_NE(bad.err.find(".3ds"), std::string::npos) << bad.err;
 }
 
 TEST_F(LibraryCli, StarterIsTheDefaultLibrary) {

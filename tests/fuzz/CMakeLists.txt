@@ -11,10 +11,12 @@ find_package(tinyobjloader QUIET)
 find_package(TinyGLTF QUIET)
 
 set(root ${PROJECT_SOURCE_DIR})
-# The reader sources, by glob, so this configures whether or not the mesh readers exist yet.
+# The reader and parser sources (file readers, component codes, catalogue.json), by glob.
 file(GLOB reader_sources CONFIGURE_DEPENDS
   ${root}/library/ply.cpp ${root}/library/mesh_io*.cpp ${root}/library/mesh.cpp
   ${root}/library/atomic_file.cpp ${root}/library/log.cpp ${root}/library/random.cpp
+  ${root}/library/codes.cpp ${root}/library/code_tables.cpp ${root}/library/catalogue*.cpp
+  ${root}/library/sha256.cpp
   ${root}/engine/cloud.cpp ${root}/engine/cloud_io*.cpp)
 
 set(sanitizers -fsanitize=address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer -g)
@@ -30,11 +32,9 @@ endif()
 if(TARGET TinyGLTF::TinyGLTF)
   target_link_libraries(jishou_fuzz_readers PUBLIC TinyGLTF::TinyGLTF)
 endif()
-# Mesh readers may hash files with OpenSSL; link it when present.
-find_package(OpenSSL QUIET COMPONENTS Crypto)
-if(TARGET OpenSSL::Crypto)
-  target_link_libraries(jishou_fuzz_readers PUBLIC OpenSSL::Crypto)
-endif()
+# The catalogue hashes mesh files (SHA-256, OpenSSL).
+find_package(OpenSSL REQUIRED COMPONENTS Crypto)
+target_link_libraries(jishou_fuzz_readers PUBLIC OpenSSL::Crypto)
 
 file(GLOB fuzz_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/fuzz_*.cpp)
 foreach(src ${fuzz_sources})

@@ -1,23 +1,7 @@
-// libFuzzer target: PCD bytes through read_cloud_bytes. jishou::Error is the expected outcome
-// for bad input; anything else (crash, sanitizer report, other exception) is a bug.
-#include <cmath>
-#include <cstddef>
-#include <cstdint>
-#include <string>
-
-#include "engine/cloud_io.hpp"
-#include "library/error.hpp"
+// libFuzzer target: PCD reader (ascii, binary, binary_compressed) through read_cloud_bytes (checks in fuzz_checks.hpp).
+#include "tests/fuzz/fuzz_checks.hpp"
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
-  const std::string bytes(reinterpret_cast<const char*>(data), size);
-  try {
-    jishou::CloudFileInfo info;
-    const jishou::Cloud c = jishou::read_cloud_bytes(bytes, "fuzz.pcd", "pcd", &info);
-    if (info.points != c.size()) __builtin_trap();
-    if (!c.normals.empty() && c.normals.size() != c.size()) __builtin_trap();
-    for (const auto& p : c.points)
-      if (!p.allFinite()) __builtin_trap();  // non-finite points must be dropped
-  } catch (const jishou::Error&) {
-  }
+  jishou::fuzz::check_cloud_reader(data, size, "pcd");
   return 0;
 }

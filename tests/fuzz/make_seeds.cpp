@@ -144,5 +144,19 @@ int main(int argc, char** argv) {
   for (int i = 0; i < 12; ++i) put(stl, float(i % 3 == 0));
   stl += std::string(2, '\0');
   write(out / "fuzz_stl", "b.stl", stl);
+  // Component codes (valid and one per faulty block) and a catalogue.json with two entries.
+  const char* codes[] = {"DHRDEWS01", "SARDEZS12", "SFRTIGT99", "DHRDEWS00", "dhRDEWS01", "DHXDEWS01", "DHRDEXX01"};
+  for (std::size_t i = 0; i < sizeof(codes) / sizeof(codes[0]); ++i)
+    write(out / "fuzz_code", "c" + std::to_string(i), codes[i]);
+  const std::string hash(64, 'a');
+  write(out / "fuzz_catalogue", "catalogue.json",
+        "{\"format\": \"jishou-library\", \"schema_version\": 1, \"name\": \"seed\", \"description\": \"d\",\n"
+        " \"entries\": [\n"
+        "  {\"code\": \"SARDEZS01\", \"names\": {\"english\": \"dragon\", \"pinyin\": \"long\", \"hanzi\": \"\u9f99\"},\n"
+        "   \"category\": \"zou_shou\", \"beast\": \"dragon\", \"lod\": 300, \"nominal_size_m\": 0.25,\n"
+        "   \"units\": \"cm\", \"up_axis\": \"+y\", \"proportion_rule\": \"zou_shou\", \"location\": \"ridge\",\n"
+        "   \"function\": \"f\", \"cultural_note\": \"n\", \"mesh\": \"meshes/SARDEZS01.ply\", \"sha256\": \"" + hash + "\"},\n"
+        "  {\"code\": \"SHRTIGT01\", \"names\": {\"english\": \"tile end\"}, \"category\": \"other\", \"lod\": 500,\n"
+        "   \"nominal_size_m\": 0.18, \"mesh\": \"m/t.glb\", \"sha256\": \"" + hash + "\"}]}\n");
   return 0;
 }

@@ -1,0 +1,93 @@
+// The jishou CLI as a whole: every (sub)command's --help explains it with a real example, and the
+// documented exit codes (0, 2, 65, 66, 75) come back from the situations they name.
+#include <gtest/gtest.h>
+
+#include <cstdlib>
+#include <filesystem>
+#include <regex>
+#include <set>
+#include <string>
+
+#include "tests/fixtures.hpp"
+#include "tests/test_support.hpp"
+
+namespace jishou {
+namespace {
+
+// Subcommand names listed under "Subcommands:" in a help text.
+std::set<std::string> listed_subcommands(const std::string& help) {
+  std::set<std::string> names;
+  const auto at = help.find("Subcommands:\n");
+  if (at == std::string::npos) return names;
+  const std::regex row(R"(^  ([a-z]+) )");
+  std::size_t pos = at + 13;
+  while (pos < help.size()) {
+    const std::size_t nl = help.find('\n', pos);
+    const std::string line = help.substr(pos, nl == std::string::npos ? std::string::npos : nl - pos);
+    if (line.empty()) break;
+    std::smatch m;
+    if (std::regex_search(line, m, row)) names.insert(m[1]);
+    if (nl == std::string::npos) break;
+    pos = nl + 1;
+  }
+  return names;
+}
+
+TEST(Cli, EveryCommandHasHelpWithAnExample) {
+  const auto top = test::run_cli("--help");
+  ASSERT_EQ(top.exit_code, 0);
+  EXPECT_NE(top.out.find("Exit codes: 0 ok, 2 usage, 65 bad input data, 66 missing input, 70 internal, 75"),
+            std::string::npos);
+  const std::set<std::string> commands = listed_subcommands(top.out);
+  // The commands of the foundation and of the registration engine must all be there.
+  for (const char* want : {"library", "cloud", "sample", "register", "bench", "about"})
+    EXPECT_TRUE(commands.count(want)) << want << " missing from jishou --help";
+  int checked = 0;
+  for (const std::string& cmd : commands) {
+    const auto r = test::run_cli(cmd + " --help");
+    ASSERT_EQ(r.exit_code, 0) << cmd;
+    EXPECT_NE(r.out.find("Example:\n  jishou " + cmd), std::string::npos) << cmd << ":\n" << r.out;
+    ++checked;
+    for (const std::string& sub : listed_subcommands(r.out)) {
+      const auto s = test::run_cli(cmd + " " + sub + " --help");
+      ASSERT_EQ(s.exit_code, 0) << cmd << " " << sub;
+      EXPECT_NE(s.out.find("Example:\n  jishou " + cmd + " " + sub), std::string::npos) << cmd << " " << sub;
+      ++checked;
+    }
+  }
+  EXPECT_GE(checked, 13);  // 6 commands + library's 6 + cloud info
+}
+
+TEST(Cli, ExitCodes) {
+  test::TempDir dir;
+  // 2: usage (no command, an unknown one, a missing required option, a bad value).
+  EXPECT_EQ(test::run_cli("").exit_code, 2);
+  EXPECT_EQ(test::run_cli("frobnicate").exit_code, 2);
+  EXPECT_EQ(test::run_cli("sample SARDEZS01 --points 10").exit_code, 2);  // no --out
+  EXPECT_EQ(test::run_cli("sample SARDEZS01 --views -3 --out x.ply").exit_code, 2);
+  // 66: missing input, named.
+  const auto missing = test::run_cli("cloud info '" + (dir / "absent.las").string() + "'");
+  EXPECT_EQ(missing.exit_code, 66);
+  EXPECT_NE(missing.err.find("absent.las"), std::string::npos) << missing.err;
+  // 65: bad input data, named (a PLY whose header lies about its vertex count).
+  test::write_bytes(dir / "lies.ply",
+                    "ply\nformat ascii 1.0\nelement vertex 5\nproperty float x\nproperty float y\nproperty float z\n"
+                    "end_header\n0 0 0\n1 1 1\n");
+  const auto bad = test::run_cli("cloud info '" + (dir / "lies.ply").string() + "'");
+  EXPECT_EQ(bad.exit_code, 65);
+  EXPECT_NE(bad.err.find("lies.ply"), std::string::npos) << bad.err;
+  // 75: an output that cannot be written now (no temp file can be created in /proc).
+  test::write_bytes(dir / "cube.obj", test::obj_text(test::cube_mesh()));
+  const auto unwritable = test::run_cli("sample '" + (dir / "cube.obj").string() + "' --points 10 --out /proc/jishou.ply");
+  EXPECT_EQ(unwritable.exit_code, 75) << unwritable.err;
+  // 0, data on stdout and logs on stderr.
+  const auto ok = test::run_cli("sample '" + (dir / "cube.obj").string() + "' --points 10 --out '" +
+                                (dir / "c.ply").string() + "'");
+  EXPECT_EQ(ok.exit_code, 0) << ok.err;
+  EXPECT_NE(ok.out.find("points 10"), std::string::npos);
+  EXPECT_EQ(ok.out.find("info:"), std::string::npos);
+  EXPECT_NE(ok.err.find("info: sample: 10 points"), std::string::npos) << ok.err;
+}
+
+}  // namespace
+}  // namespace jishou

@@ -4,10 +4,12 @@
 
 #include <Eigen/Geometry>
 #include <cstdio>
+#include <string>
 #include <thread>
 
 #include "engine/embree_scene.hpp"
 #include "engine/sampling.hpp"
+#include "library/cpus.hpp"
 #include "tests/fixtures.hpp"
 
 namespace {
@@ -22,6 +24,8 @@ void BM_AreaSampling(benchmark::State& state) {
   s.points = std::size_t(state.range(0));
   for (auto _ : state) benchmark::DoNotOptimize(jishou::sample_surface(mesh(), s).cloud.size());
   state.SetItemsProcessed(state.iterations() * state.range(0));
+  state.counters["samples_per_s"] =
+      benchmark::Counter(double(state.iterations()) * double(state.range(0)), benchmark::Counter::kIsRate);
   state.SetLabel("samples");
 }
 BENCHMARK(BM_AreaSampling)->Arg(1000000)->Unit(benchmark::kMillisecond)->UseRealTime();
@@ -34,6 +38,7 @@ void BM_VirtualScan(benchmark::State& state) {
   for (auto _ : state) hits = jishou::virtual_scan(mesh(), s).hits;  // includes the BVH build
   state.SetItemsProcessed(state.iterations() * 4 * state.range(0));
   state.counters["hits"] = double(hits);
+  state.counters["hits_per_s"] = benchmark::Counter(double(state.iterations()) * double(hits), benchmark::Counter::kIsRate);
   state.SetLabel("rays (4 views, BVH build included)");
 }
 BENCHMARK(BM_VirtualScan)->Arg(250000)->Unit(benchmark::kMillisecond)->UseRealTime();
@@ -51,7 +56,11 @@ BENCHMARK(BM_SceneBuild)->Unit(benchmark::kMillisecond)->UseRealTime();
 }  // namespace
 
 int main(int argc, char** argv) {
-  std::printf("hardware threads: %u\n", std::thread::hardware_concurrency());
+  // The machine's core count heads the report (and the JSON context).
+  const unsigned hw = std::thread::hardware_concurrency();
+  std::printf("cores: %u hardware threads, %d granted to this process\n", hw, jishou::granted_cpus());
+  benchmark::AddCustomContext("hardware_threads", std::to_string(hw));
+  benchmark::AddCustomContext("granted_cpus", std::to_string(jishou::granted_cpus()));
   benchmark::Initialize(&argc, argv);
   if (benchmark::ReportUnrecognizedArguments(argc, argv)) return 1;
   benchmark::RunSpecifiedBenchmarks();

@@ -11,48 +11,20 @@
 
 #include "engine/cloud_io_detail.hpp"
 #include "library/error.hpp"
+#include "library/text_scan.hpp"
 
 namespace jishou::cloud_io_detail {
 namespace {
 
 [[noreturn]] void fail(const std::string& name, const std::string& problem) { throw DataError(name + ": " + problem); }
 
-bool is_space(char c) { return c == ' ' || c == '\t' || c == '\r' || c == '\n' || c == '\f' || c == '\v'; }
-
-std::vector<std::string_view> words(std::string_view line) {
-  std::vector<std::string_view> out;
-  std::size_t i = 0;
-  while (i < line.size()) {
-    while (i < line.size() && is_space(line[i])) ++i;
-    const std::size_t s = i;
-    while (i < line.size() && !is_space(line[i])) ++i;
-    if (i > s) out.push_back(line.substr(s, i - s));
-  }
-  return out;
-}
-
-std::string printable(std::string_view s) {
-  std::string out;
-  for (char c : s.substr(0, 40)) out += (c >= 32 && c < 127) ? c : '?';
-  if (s.size() > 40) out += "...";
-  return out;
-}
+using text::printable;  // numbers: text::parse_number (out of range: +-inf, dropped as non-finite)
 
 template <typename T>
 std::optional<T> parse_int(std::string_view w) {
   T v{};
   const auto r = std::from_chars(w.data(), w.data() + w.size(), v);
   if (r.ec != std::errc() || r.ptr != w.data() + w.size()) return std::nullopt;
-  return v;
-}
-
-std::optional<double> parse_double(std::string_view w) {
-  if (w.size() > 1 && w[0] == '+') w.remove_prefix(1);
-  double v = 0;
-  const auto r = std::from_chars(w.data(), w.data() + w.size(), v);
-  if (r.ptr != w.data() + w.size()) return std::nullopt;
-  if (r.ec == std::errc::result_out_of_range) return std::strtod(std::string(w).c_str(), nullptr);
-  if (r.ec != std::errc()) return std::nullopt;
   return v;
 }
 
@@ -90,7 +62,7 @@ PcdHeader parse_header(std::string_view bytes, const std::string& name) {
     const std::string_view line(bytes.data() + pos, nl - pos);
     pos = std::min(nl + 1, bytes.size());
     ++line_no;
-    const auto w = words(line);
+    const auto w = text::split_words(line);
     if (w.empty() || w[0].starts_with("#")) continue;
     auto bad = [&](const std::string& what) {
       fail(name, fmt::format("PCD header line {}: {}: '{}'", line_no, what, printable(line)));
@@ -120,7 +92,7 @@ PcdHeader parse_header(std::string_view bytes, const std::string& name) {
     } else if (key == "VIEWPOINT") {
       if (args.size() != 7) bad("VIEWPOINT needs 7 numbers");
       for (auto a : args)
-        if (!parse_double(a)) bad("bad VIEWPOINT number");
+        if (!text::parse_number(a)) bad("bad VIEWPOINT number");
     } else if (key == "POINTS") {
       const auto v = args.size() == 1 ? parse_int<std::uint64_t>(args[0]) : std::nullopt;
       if (!v) bad("bad POINTS");
@@ -290,14 +262,14 @@ RawCloud read_pcd(std::string_view bytes, const std::string& name) {
       const std::string_view line(bytes.data() + pos, nl - pos);
       pos = std::min(nl + 1, bytes.size());
       ++line_no;
-      const auto w = words(line);
+      const auto w = text::split_words(line);
       if (w.empty()) continue;
       if (raw.positions.size() == h.points)
         fail(name, fmt::format("PCD data has more than the {} points the header declares", h.points));
       if (w.size() != h.values_per_point)
         fail(name, fmt::format("PCD data line {} has {} values, expected {}", line_no, w.size(), h.values_per_point));
       for (std::size_t k = 0; k < w.size(); ++k) {
-        const auto v = parse_double(w[k]);
+        const auto v = text::parse_number(w[k]);
         if (!v) fail(name, fmt::format("PCD data line {}: bad number '{}'", line_no, printable(w[k])));
         vals[k] = *v;
       }

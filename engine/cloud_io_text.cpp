@@ -3,12 +3,12 @@
 #include <fmt/format.h>
 
 #include <charconv>
-#include <cstdlib>
 #include <optional>
 #include <string_view>
 
 #include "engine/cloud_io_detail.hpp"
 #include "library/error.hpp"
+#include "library/text_scan.hpp"
 
 namespace jishou::cloud_io_detail {
 namespace {
@@ -17,12 +17,7 @@ namespace {
 
 bool is_sep(char c) { return c == ' ' || c == '\t' || c == '\r' || c == ',' || c == ';' || c == '\f' || c == '\v'; }
 
-std::string printable(std::string_view s) {
-  std::string out;
-  for (char c : s.substr(0, 40)) out += (c >= 32 && c < 127) ? c : '?';
-  if (s.size() > 40) out += "...";
-  return out;
-}
+using text::printable;  // numbers: text::parse_number (out of range: +-inf, dropped as non-finite)
 
 // Splits `line` into at most `max` fields and returns how many fields the line has in all.
 std::size_t fields(std::string_view line, std::string_view* out, std::size_t max) {
@@ -37,16 +32,6 @@ std::size_t fields(std::string_view line, std::string_view* out, std::size_t max
     }
   }
   return n;
-}
-
-std::optional<double> number(std::string_view w) {
-  if (w.size() > 1 && w[0] == '+') w.remove_prefix(1);
-  double v = 0;
-  const auto r = std::from_chars(w.data(), w.data() + w.size(), v);
-  if (r.ptr != w.data() + w.size()) return std::nullopt;
-  if (r.ec == std::errc::result_out_of_range) return std::strtod(std::string(w).c_str(), nullptr);
-  if (r.ec != std::errc()) return std::nullopt;
-  return v;
 }
 
 }  // namespace
@@ -86,7 +71,7 @@ RawCloud read_text(std::string_view bytes, const std::string& name, bool pts) {
                              line_no, n, printable(body)));
     double v[3];
     for (int k = 0; k < 3; ++k) {
-      const auto x = number(f[k]);
+      const auto x = text::parse_number(f[k]);
       if (!x) fail(name, fmt::format("{} line {}: bad number '{}'", pts ? "PTS" : "XYZ", line_no, printable(f[k])));
       v[k] = *x;
     }

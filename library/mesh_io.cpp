@@ -35,31 +35,6 @@ bool LineReader::next(std::string_view& line) {
   return true;
 }
 
-namespace {
-bool is_blank(char c) { return c == ' ' || c == '\t' || c == '\v' || c == '\f'; }
-}  // namespace
-
-void split_tokens(std::string_view line, std::vector<std::string_view>& out) {
-  out.clear();
-  std::size_t i = 0;
-  while (i < line.size()) {
-    while (i < line.size() && is_blank(line[i])) ++i;
-    const std::size_t start = i;
-    while (i < line.size() && !is_blank(line[i])) ++i;
-    if (i > start) out.push_back(line.substr(start, i - start));
-  }
-}
-
-NumberStatus parse_double(std::string_view token, double& value) {
-  if (!token.empty() && token.front() == '+') token.remove_prefix(1);
-  if (token.empty() || token.front() == '+') return NumberStatus::syntax;
-  const char* end = token.data() + token.size();
-  const auto result = std::from_chars(token.data(), end, value);
-  if (result.ec == std::errc::result_out_of_range) return NumberStatus::out_of_range;
-  if (result.ec != std::errc() || result.ptr != end) return NumberStatus::syntax;
-  return NumberStatus::ok;
-}
-
 bool parse_int(std::string_view token, std::int64_t& value) {
   if (!token.empty() && token.front() == '+') token.remove_prefix(1);
   if (token.empty() || token.front() == '+') return false;

@@ -12,6 +12,7 @@
 #include <Eigen/Core>
 
 #include "library/mesh_io.hpp"
+#include "library/text_scan.hpp"
 
 namespace jishou::mesh_io_detail {
 
@@ -50,12 +51,11 @@ class LineReader {
   std::size_t line_ = 0;
 };
 
-// Whitespace (space, tab, \v, \f) separated tokens of one line, appended to `out` after clearing it.
-void split_tokens(std::string_view line, std::vector<std::string_view>& out);
+// Word splitting and decimal numbers: the readers' shared helpers (library/text_scan.hpp).
+using text::NumberStatus;
+using text::parse_double;
+using text::split_words;
 
-enum class NumberStatus { ok, syntax, out_of_range };
-// Whole-token decimal number (leading '+' allowed; "nan", "inf" accepted as such).
-NumberStatus parse_double(std::string_view token, double& value);
 // Whole-token integer in [-2^62, 2^62].
 bool parse_int(std::string_view token, std::int64_t& value);
 

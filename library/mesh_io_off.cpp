@@ -41,7 +41,7 @@ class OffReader {
     while (lines_.next(line)) {
       const std::size_t hash = line.find('#');
       if (hash != std::string_view::npos) line = line.substr(0, hash);
-      split_tokens(line, tokens_);
+      split_words(line, tokens_);
       if (!tokens_.empty()) return true;
     }
     tokens_.clear();

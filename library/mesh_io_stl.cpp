@@ -86,7 +86,7 @@ class Tokens {
     while (index_ >= tokens_.size()) {
       std::string_view line;
       if (!lines_.next(line)) return {};
-      split_tokens(line, tokens_);
+      split_words(line, tokens_);
       index_ = 0;
     }
     return tokens_[index_++];

@@ -20,6 +20,7 @@
 
 #include "library/atomic_file.hpp"
 #include "library/error.hpp"
+#include "library/text_scan.hpp"
 
 namespace jishou {
 namespace {
@@ -94,26 +95,9 @@ struct Header {
   throw DataError(name + ": " + problem);
 }
 
-bool is_space(char c) { return c == ' ' || c == '\t' || c == '\r' || c == '\n' || c == '\f' || c == '\v'; }
-
-std::vector<std::string_view> split_words(std::string_view line) {
-  std::vector<std::string_view> out;
-  std::size_t i = 0;
-  while (i < line.size()) {
-    while (i < line.size() && is_space(line[i])) ++i;
-    const std::size_t start = i;
-    while (i < line.size() && !is_space(line[i])) ++i;
-    if (i > start) out.push_back(line.substr(start, i - start));
-  }
-  return out;
-}
-
-std::string printable(std::string_view s) {
-  std::string out;
-  for (char c : s.substr(0, 40)) out += (c >= 32 && c < 127) ? c : '?';
-  if (s.size() > 40) out += "...";
-  return out;
-}
+using text::is_space;
+using text::printable;
+using text::split_words;
 
 Header parse_header(std::string_view bytes, const std::string& name) {
   if (bytes.empty()) fail(name, "empty file (not a PLY file)");
@@ -275,14 +259,10 @@ struct AsciiIn {
     if (p == end) where.fail_here("unexpected end of data (truncated file or header count too large)");
     const char* start = p;
     while (p < end && !is_space(*p)) ++p;
-    const char* s = start;
-    if (*s == '+' && p - s > 1) ++s;
-    double v = 0.0;
-    const auto r = std::from_chars(s, p, v);
-    if (r.ptr != p || (r.ec != std::errc() && r.ec != std::errc::result_out_of_range))
-      where.fail_here(fmt::format("bad number '{}'", printable(std::string_view(start, std::size_t(p - start)))));
-    // from_chars leaves v untouched on overflow or underflow; strtod gives +-inf or the nearest small value.
-    if (r.ec == std::errc::result_out_of_range) v = std::strtod(std::string(s, p).c_str(), nullptr);
+    const std::string_view word(start, std::size_t(p - start));
+    double v = 0.0;  // out of range: +-inf or the nearest small value, checked by the caller
+    if (text::parse_double(word, v) == text::NumberStatus::syntax)
+      where.fail_here(fmt::format("bad number '{}'", printable(word)));
     return v;
   }
   void skip_items(std::uint64_t n, Scalar t) {

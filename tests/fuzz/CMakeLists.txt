@@ -16,7 +16,7 @@ file(GLOB reader_sources CONFIGURE_DEPENDS
   ${root}/library/ply.cpp ${root}/library/mesh_io*.cpp ${root}/library/mesh.cpp
   ${root}/library/atomic_file.cpp ${root}/library/log.cpp ${root}/library/random.cpp
   ${root}/library/codes.cpp ${root}/library/code_tables.cpp ${root}/library/catalogue*.cpp
-  ${root}/library/sha256.cpp
+  ${root}/library/sha256.cpp ${root}/library/text_scan.cpp
   ${root}/engine/cloud.cpp ${root}/engine/cloud_io*.cpp)
 
 set(sanitizers -fsanitize=address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer -g)

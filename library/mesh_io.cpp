@@ -35,6 +35,13 @@ bool LineReader::next(std::string_view& line) {
   return true;
 }
 
+std::string number_problem(std::string_view token, double& value) {
+  const NumberStatus s = parse_double(token, value);
+  if (s == NumberStatus::out_of_range) return fmt::format("number '{}' is out of range", token);
+  if (s != NumberStatus::ok) return fmt::format("expected a number, found '{}'", token);
+  return {};
+}
+
 bool parse_int(std::string_view token, std::int64_t& value) {
   if (!token.empty() && token.front() == '+') token.remove_prefix(1);
   if (token.empty() || token.front() == '+') return false;

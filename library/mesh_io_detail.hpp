@@ -56,6 +56,10 @@ using text::NumberStatus;
 using text::parse_double;
 using text::split_words;
 
+// What is wrong with a coordinate token ("number 'x' is out of range", "expected a number, found
+// 'x'"), or "" when `value` holds it: mesh readers refuse out-of-range numbers.
+std::string number_problem(std::string_view token, double& value);
+
 // Whole-token integer in [-2^62, 2^62].
 bool parse_int(std::string_view token, std::int64_t& value);
 

@@ -73,9 +73,7 @@ RawMesh parse_obj(const std::string& bytes, const std::string& name) {
       Eigen::Vector3d v;
       for (int k = 0; k < 3; ++k) {
         const std::string_view t = tok[static_cast<std::size_t>(k)];
-        const NumberStatus s = parse_double(t, v[k]);
-        if (s == NumberStatus::out_of_range) throw DataError(name, where + fmt::format("number '{}' is out of range", t));
-        if (s != NumberStatus::ok) throw DataError(name, where + fmt::format("expected a number, found '{}'", t));
+        if (const std::string problem = number_problem(t, v[k]); !problem.empty()) throw DataError(name, where + problem);
       }
       raw.positions.push_back(v);
     } else {

@@ -58,9 +58,7 @@ class OffReader {
   }
   double number(std::string_view tok) const {
     double v = 0.0;
-    const NumberStatus s = parse_double(tok, v);
-    if (s == NumberStatus::out_of_range) fail(fmt::format("number '{}' is out of range", tok));
-    if (s != NumberStatus::ok) fail(fmt::format("expected a number, found '{}'", tok));
+    if (const std::string problem = number_problem(tok, v); !problem.empty()) fail(problem);
     return v;
   }
 

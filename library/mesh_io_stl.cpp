@@ -105,9 +105,7 @@ class Tokens {
     const std::string_view tok = next();
     if (tok.empty()) fail("file ends where a number was expected (truncated?)");
     double v = 0.0;
-    const NumberStatus s = parse_double(tok, v);
-    if (s == NumberStatus::out_of_range) fail(fmt::format("number '{}' is out of range", tok));
-    if (s != NumberStatus::ok) fail(fmt::format("expected a number, found '{}'", tok));
+    if (const std::string problem = number_problem(tok, v); !problem.empty()) fail(problem);
     return v;
   }
 

@@ -3,6 +3,7 @@
 
 #include "engine/kdtree.hpp"
 #include "library/random.hpp"
+#include "perf/bench_main.hpp"
 
 namespace {
 
@@ -37,4 +38,4 @@ BENCHMARK(BM_Nearest)->Arg(10000)->Arg(100000);
 
 }  // namespace
 
-BENCHMARK_MAIN();
+int main(int argc, char** argv) { return jishou::perf::run_benchmarks(argc, argv); }

@@ -2,14 +2,13 @@
 // a temp folder. Reports points/s and the machine's core count.
 #include <benchmark/benchmark.h>
 
-#include <cstdio>
 #include <filesystem>
 #include <string>
 #include <thread>
 #include <unistd.h>
 
 #include "engine/cloud_io.hpp"
-#include "library/cpus.hpp"
+#include "perf/bench_main.hpp"
 #include "library/ply.hpp"
 #include "library/random.hpp"
 
@@ -68,15 +67,4 @@ void BM_ReadCloudPlyDoubleSurvey(benchmark::State& state) { run(state, bench_fil
 
 BENCHMARK(BM_ReadCloudPlyFloat)->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(BM_ReadCloudPlyDoubleSurvey)->Unit(benchmark::kMillisecond)->UseRealTime();
-int main(int argc, char** argv) {
-  // The machine's core count heads the report (and the JSON context).
-  const unsigned hw = std::thread::hardware_concurrency();
-  std::printf("cores: %u hardware threads, %d granted to this process\n", hw, jishou::granted_cpus());
-  benchmark::AddCustomContext("hardware_threads", std::to_string(hw));
-  benchmark::AddCustomContext("granted_cpus", std::to_string(jishou::granted_cpus()));
-  benchmark::Initialize(&argc, argv);
-  if (benchmark::ReportUnrecognizedArguments(argc, argv)) return 1;
-  benchmark::RunSpecifiedBenchmarks();
-  benchmark::Shutdown();
-  return 0;
-}
+int main(int argc, char** argv) { return jishou::perf::run_benchmarks(argc, argv); }

@@ -3,13 +3,10 @@
 #include <benchmark/benchmark.h>
 
 #include <Eigen/Geometry>
-#include <cstdio>
-#include <string>
-#include <thread>
 
 #include "engine/embree_scene.hpp"
 #include "engine/sampling.hpp"
-#include "library/cpus.hpp"
+#include "perf/bench_main.hpp"
 #include "tests/fixtures.hpp"
 
 namespace {
@@ -55,15 +52,4 @@ BENCHMARK(BM_SceneBuild)->Unit(benchmark::kMillisecond)->UseRealTime();
 
 }  // namespace
 
-int main(int argc, char** argv) {
-  // The machine's core count heads the report (and the JSON context).
-  const unsigned hw = std::thread::hardware_concurrency();
-  std::printf("cores: %u hardware threads, %d granted to this process\n", hw, jishou::granted_cpus());
-  benchmark::AddCustomContext("hardware_threads", std::to_string(hw));
-  benchmark::AddCustomContext("granted_cpus", std::to_string(jishou::granted_cpus()));
-  benchmark::Initialize(&argc, argv);
-  if (benchmark::ReportUnrecognizedArguments(argc, argv)) return 1;
-  benchmark::RunSpecifiedBenchmarks();
-  benchmark::Shutdown();
-  return 0;
-}
+int main(int argc, char** argv) { return jishou::perf::run_benchmarks(argc, argv); }

@@ -20,6 +20,17 @@ namespace {
 
 using text::printable;  // numbers: text::parse_number (out of range: +-inf, dropped as non-finite)
 
+// The '\n'-terminated line at `pos` (without the '\n'; a '\r' is whitespace), `pos` moved past it;
+// false at the end of `bytes`.
+bool next_line(std::string_view bytes, std::size_t& pos, std::string_view& line) {
+  if (pos >= bytes.size()) return false;
+  std::size_t nl = bytes.find('\n', pos);
+  if (nl == std::string_view::npos) nl = bytes.size();
+  line = bytes.substr(pos, nl - pos);
+  pos = std::min(nl + 1, bytes.size());
+  return true;
+}
+
 template <typename T>
 std::optional<T> parse_int(std::string_view w) {
   T v{};
@@ -56,11 +67,8 @@ PcdHeader parse_header(std::string_view bytes, const std::string& name) {
   std::vector<std::string_view> sizes, types, counts;
   bool have_fields = false, have_data = false;
   std::size_t pos = 0, line_no = 0;
-  while (pos < bytes.size() && !have_data) {
-    std::size_t nl = bytes.find('\n', pos);
-    if (nl == std::string_view::npos) nl = bytes.size();
-    const std::string_view line(bytes.data() + pos, nl - pos);
-    pos = std::min(nl + 1, bytes.size());
+  std::string_view line;
+  while (!have_data && next_line(bytes, pos, line)) {
     ++line_no;
     const auto w = text::split_words(line);
     if (w.empty() || w[0].starts_with("#")) continue;
@@ -256,11 +264,8 @@ RawCloud read_pcd(std::string_view bytes, const std::string& name) {
     if (normals) raw.normals.reserve(h.points);
     std::size_t pos = h.body, line_no = h.header_lines;  // file line numbers in messages
     std::vector<double> vals(h.values_per_point);
-    while (pos < bytes.size()) {
-      std::size_t nl = bytes.find('\n', pos);
-      if (nl == std::string_view::npos) nl = bytes.size();
-      const std::string_view line(bytes.data() + pos, nl - pos);
-      pos = std::min(nl + 1, bytes.size());
+    std::string_view line;
+    while (next_line(bytes, pos, line)) {
       ++line_no;
       const auto w = text::split_words(line);
       if (w.empty()) continue;

@@ -159,6 +159,46 @@ TEST(CmdSample, LibraryCodeFromTheStarterLibrary) {
   EXPECT_GT(zmax, 0.5 * nominal);
 }
 
+TEST(CmdSample, MatchDensityOfACollectedCloud) {
+  test::TempDir dir;
+  write_mesh(dir / "cube.ply", survey_cube(Eigen::Vector3d::Zero()));
+  // The "collected" cloud: the same cube, twice as large, sampled at 0.04 m.
+  Mesh big = survey_cube(Eigen::Vector3d(10.0, 20.0, 0.0));
+  for (auto& v : big.vertices) v *= 2.0f;
+  write_mesh(dir / "big.ply", big);
+  ASSERT_EQ(test::run_cli("sample '" + (dir / "big.ply").string() + "' --spacing 0.04 --out '" +
+                          (dir / "scan.ply").string() + "'")
+                .exit_code,
+            0);
+  const std::string cube = "sample '" + (dir / "cube.ply").string() + "' --match-density '" +
+                           (dir / "scan.ply").string() + "'";
+  // Scale hint 1: the cube's samples get the scan's spacing itself.
+  const auto same = test::run_cli(cube + " --out '" + (dir / "m1.ply").string() + "' --json");
+  ASSERT_EQ(same.exit_code, 0) << same.err;
+  const auto j1 = nlohmann::json::parse(same.out);
+  const double scan_spacing = j1["match_density"]["cloud_median_spacing_m"].get<double>();
+  EXPECT_NEAR(scan_spacing, 0.04, 0.15 * 0.04);  // i.i.d. samples: median within 15 % (see sampling_test)
+  EXPECT_NEAR(j1["median_spacing_m"].get<double>(), scan_spacing, 0.15 * scan_spacing);
+  // Eq. 1: the scan is the template scaled by 2, so the hint is 2 (mean centroid distances of
+  // 20000 samples agree to well under 3 %), and the template gets the scan's point count: a
+  // quarter of the area at half the spacing.
+  const auto eq1 = test::run_cli(cube + " --scale-hint eq1 --out '" + (dir / "m2.ply").string() + "' --json");
+  ASSERT_EQ(eq1.exit_code, 0) << eq1.err;
+  const auto j2 = nlohmann::json::parse(eq1.out);
+  EXPECT_NEAR(j2["match_density"]["scale_hint"].get<double>(), 2.0, 0.06);
+  const double scan_points = j2["match_density"]["cloud_points"].get<double>();
+  EXPECT_NEAR(j2["points"].get<double>(), scan_points, 0.35 * scan_points);  // spacing^2 within 15 % each way
+  EXPECT_NEAR(j2["median_spacing_m"].get<double>(), scan_spacing / 2.0, 0.15 * scan_spacing);
+  // Refusals: with --points, with a bad hint, a missing cloud.
+  EXPECT_EQ(test::run_cli(cube + " --points 10 --out '" + (dir / "x.ply").string() + "'").exit_code, 2);
+  EXPECT_EQ(test::run_cli(cube + " --scale-hint -1 --out '" + (dir / "x.ply").string() + "'").exit_code, 2);
+  EXPECT_EQ(test::run_cli(cube + " --scale-hint two --out '" + (dir / "x.ply").string() + "'").exit_code, 2);
+  EXPECT_EQ(test::run_cli("sample '" + (dir / "cube.ply").string() + "' --match-density '" +
+                          (dir / "absent.ply").string() + "' --out '" + (dir / "x.ply").string() + "'")
+                .exit_code,
+            66);
+}
+
 TEST(CmdSample, BadInputsGiveExitCodesAndNameTheFile) {
   test::TempDir dir;
   const std::string out = " --out '" + (dir / "o.ply").string() + "'";

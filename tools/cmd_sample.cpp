@@ -31,6 +31,8 @@ struct Options {
   std::uint64_t seed = 1;
   std::vector<double> at;  // survey position of the template origin (3 values) or empty
   double yaw = 0.0;        // rotation about the template's z axis (degrees)
+  std::string match;       // collected cloud whose density area sampling matches
+  std::string scale_hint = "1";  // template -> scan scale for --match-density: a number or "eq1"
   std::string out;
   bool json = false;
 };
@@ -40,8 +42,10 @@ void run(const Options& o) {
   using namespace jishou;
   const auto t0 = std::chrono::steady_clock::now();
   if (fs::path(o.out).extension() != ".ply") throw UsageError(fmt::format("--out {}: must end in .ply", o.out));
-  if (o.views == 0 && (o.points > 0) == (o.spacing > 0.0))
-    throw UsageError("area sampling needs exactly one of --points N or --spacing S");
+  if (!o.match.empty() && (o.views > 0 || o.points > 0 || o.spacing > 0.0))
+    throw UsageError("--match-density is area sampling in place of --points/--spacing (and not with --views)");
+  if (o.views == 0 && o.match.empty() && (o.points > 0) == (o.spacing > 0.0))
+    throw UsageError("area sampling needs exactly one of --points N, --spacing S or --match-density CLOUD");
   if (o.spacing < 0.0 || !std::isfinite(o.spacing)) throw UsageError("--spacing must be > 0");
   const cli::TemplateSource src = cli::resolve_template(o.input, o.library);
   Mesh mesh = src.mesh;
@@ -75,6 +79,31 @@ void run(const Options& o) {
     s.points = o.points;
     s.spacing = o.spacing;
     s.seed = o.seed;
+    if (!o.match.empty()) {
+      // Density matching: the samples, scaled by the hint, get the collected cloud's median spacing.
+      const Cloud scan = read_cloud(o.match);
+      double hint = 0.0;
+      if (o.scale_hint == "eq1") {
+        // The seed's Eq. 1: ratio of mean distances from the centroid, scan over a template sample.
+        SurfaceSampleSettings probe;
+        probe.points = 20000;
+        probe.seed = o.seed;
+        hint = scale_ratio_eq1(scan, sample_surface(mesh, probe, o.input).cloud);
+      } else {
+        try {
+          std::size_t used = 0;
+          hint = std::stod(o.scale_hint, &used);
+          if (used != o.scale_hint.size()) hint = 0.0;
+        } catch (const std::exception&) {
+          hint = 0.0;
+        }
+      }
+      if (!(hint > 0.0 && std::isfinite(hint)))
+        throw UsageError(fmt::format("--scale-hint '{}': give a number > 0 or eq1", o.scale_hint));
+      s = match_density(mesh, scan, hint, o.seed);
+      j["match_density"] = {{"cloud", o.match}, {"scale_hint", hint}, {"cloud_points", scan.size()},
+                            {"cloud_median_spacing_m", median_spacing(scan, 20000, o.seed)}};
+    }
     SampleResult r = sample_surface(mesh, s, o.input);
     cloud = std::move(r.cloud);
     j["mode"] = "area";
@@ -145,13 +174,19 @@ void setup(CLI::App& app, int&) {
   sub->add_option("--noise", opts->noise, "Scan mode: Gaussian noise sigma per coordinate (m)")
       ->check(CLI::NonNegativeNumber);
   sub->add_option("--seed", opts->seed, "Random seed (same seed, same cloud)")->capture_default_str();
+  sub->add_option("--match-density", opts->match,
+                  "Area mode: as many samples as give this collected cloud's median spacing (.ply .pcd .las ...)");
+  sub->add_option("--scale-hint", opts->scale_hint,
+                  "With --match-density: template -> cloud scale, a number or eq1 (the seed's Eq. 1 ratio)")
+      ->capture_default_str();
   sub->add_option("--at", opts->at, "Place the template origin at X Y Z (survey coordinates, m)")->expected(3);
   sub->add_option("--yaw", opts->yaw, "Turn the template about its z axis first (degrees)");
   sub->add_option("--out", opts->out, "Output cloud (.ply, binary, with normals)")->required();
   sub->add_flag("--json", opts->json, "Print the summary as JSON");
   sub->footer(jishou::cli::example("jishou sample SARDEZS04 --spacing 0.005 --views 6 --noise 0.001 --at 500000 "
                                    "4400000 50 --yaw 30 --out lion_scan.ply") +
-              "  jishou sample lion.obj --points 100000 --out lion_cloud.ply\n");
+              "  jishou sample lion.obj --points 100000 --out lion_cloud.ply\n"
+              "  jishou sample SARDEZS04 --match-density survey_crop.las --scale-hint eq1 --out lion_dense.ply\n");
   sub->callback([opts] { run(*opts); });
 }
 

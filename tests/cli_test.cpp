@@ -4,6 +4,7 @@
 
 #include <cstdlib>
 #include <filesystem>
+#include <nlohmann/json.hpp>
 #include <regex>
 #include <set>
 #include <string>
@@ -40,7 +41,7 @@ TEST(Cli, EveryCommandHasHelpWithAnExample) {
             std::string::npos);
   const std::set<std::string> commands = listed_subcommands(top.out);
   // The commands of the foundation and of the registration engine must all be there.
-  for (const char* want : {"library", "cloud", "sample", "register", "bench", "about"})
+  for (const char* want : {"library", "cloud", "mesh", "sample", "register", "bench", "about"})
     EXPECT_TRUE(commands.count(want)) << want << " missing from jishou --help";
   int checked = 0;
   for (const std::string& cmd : commands) {
@@ -55,7 +56,7 @@ TEST(Cli, EveryCommandHasHelpWithAnExample) {
       ++checked;
     }
   }
-  EXPECT_GE(checked, 13);  // 6 commands + library's 6 + cloud info
+  EXPECT_GE(checked, 15);  // 7 commands + library's 6 + cloud info + mesh info
 }
 
 TEST(Cli, ExitCodes) {
@@ -87,6 +88,42 @@ TEST(Cli, ExitCodes) {
   EXPECT_NE(ok.out.find("points 10"), std::string::npos);
   EXPECT_EQ(ok.out.find("info:"), std::string::npos);
   EXPECT_NE(ok.err.find("info: sample: 10 points"), std::string::npos) << ok.err;
+}
+
+TEST(Cli, MeshInfoReportsDroppedTriangles) {
+  test::TempDir dir;
+  // 5 vertices (one NaN), 5 triangles: 2 good, 1 degenerate (repeated index), 1 with the NaN
+  // corner, 1 with an index out of range.
+  test::write_bytes(dir / "m.off",
+                    "OFF\n5 5 0\n0 0 0\n1 0 0\n0 1 0\nnan 0 0\n0 0 1\n"
+                    "3 0 1 2\n3 0 1 4\n3 0 0 1\n3 0 3 1\n3 0 1 9\n");
+  const auto r = test::run_cli("mesh info '" + (dir / "m.off").string() + "' --json");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const auto j = nlohmann::json::parse(r.out);
+  EXPECT_EQ(j["format"], "off");
+  EXPECT_EQ(j["triangles_read"].get<int>(), 5);
+  EXPECT_EQ(j["triangles"].get<int>(), 2);
+  EXPECT_EQ(j["dropped"]["degenerate"].get<int>(), 1);
+  EXPECT_EQ(j["dropped"]["nonfinite"].get<int>(), 1);
+  EXPECT_EQ(j["dropped"]["bad_index"].get<int>(), 1);
+  EXPECT_EQ(j["vertices"].get<int>(), 4);                // the NaN vertex removed
+  EXPECT_NEAR(j["area"].get<double>(), 1.0, 1e-12);      // two right triangles of area 1/2
+  const auto text = test::run_cli("mesh info '" + (dir / "m.off").string() + "'");
+  EXPECT_NE(text.out.find("dropped     1 degenerate, 1 non-finite, 1 bad index"), std::string::npos) << text.out;
+  test::write_bytes(dir / "none.off", "OFF\n3 1 0\n0 0 0\n0 0 0\n0 0 0\n3 0 1 2\n");
+  const auto none = test::run_cli("mesh info '" + (dir / "none.off").string() + "'");
+  EXPECT_EQ(none.exit_code, 65);
+  EXPECT_NE(none.err.find("none.off: no usable triangle"), std::string::npos) << none.err;
+}
+
+TEST(Cli, MeshInfoOnTheSharedFigurine) {
+  JISHOU_REQUIRE_SHARED(shared);
+  const auto r = test::run_cli("mesh info '" + (shared / "data/cgal-scanned-figurines/lion-head.off").string() + "' --json");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const auto j = nlohmann::json::parse(r.out);
+  EXPECT_EQ(j["vertices"].get<int>(), 8356);  // the file's header counts; a clean mesh drops nothing
+  EXPECT_EQ(j["triangles"].get<int>(), 16674);
+  EXPECT_EQ(j["triangles_read"].get<int>(), 16674);
 }
 
 }  // namespace

@@ -35,29 +35,11 @@ bool LineReader::next(std::string_view& line) {
   return true;
 }
 
-namespace {
-bool is_blank(char c) { return c == ' ' || c == '\t' || c == '\v' || c == '\f'; }
-}  // namespace
-
-void split_tokens(std::string_view line, std::vector<std::string_view>& out) {
-  out.clear();
-  std::size_t i = 0;
-  while (i < line.size()) {
-    while (i < line.size() && is_blank(line[i])) ++i;
-    const std::size_t start = i;
-    while (i < line.size() && !is_blank(line[i])) ++i;
-    if (i > start) out.push_back(line.substr(start, i - start));
-  }
-}
-
-NumberStatus parse_double(std::string_view token, double& value) {
-  if (!token.empty() && token.front() == '+') token.remove_prefix(1);
-  if (token.empty() || token.front() == '+') return NumberStatus::syntax;
-  const char* end = token.data() + token.size();
-  const auto result = std::from_chars(token.data(), end, value);
-  if (result.ec == std::errc::result_out_of_range) return NumberStatus::out_of_range;
-  if (result.ec != std::errc() || result.ptr != end) return NumberStatus::syntax;
-  return NumberStatus::ok;
+std::string number_problem(std::string_view token, double& value) {
+  const NumberStatus s = parse_double(token, value);
+  if (s == NumberStatus::out_of_range) return fmt::format("number '{}' is out of range", token);
+  if (s != NumberStatus::ok) return fmt::format("expected a number, found '{}'", token);
+  return {};
 }
 
 bool parse_int(std::string_view token, std::int64_t& value) {
@@ -302,7 +284,7 @@ Mesh read_mesh_bytes(const std::string& bytes, const std::string& name, const st
 
 std::string write_glb_bytes(const Mesh& mesh) { return glb_bytes(mesh, "GLB output"); }
 
-void write_mesh(const std::filesystem::path& path, const Mesh& mesh) {
+void write_mesh(const std::filesystem::path& path, const Mesh& mesh, const MeshWriteSettings& write_settings) {
   const std::string ext = lower(path.extension().string());
   if (ext == ".glb") {
     const std::string bytes = glb_bytes(mesh, path.string());
@@ -313,6 +295,7 @@ void write_mesh(const std::filesystem::path& path, const Mesh& mesh) {
     for (std::size_t i = 0; i < positions.size(); ++i) positions[i] = mesh.vertex(i);
     PlyWriteSettings settings;
     settings.double_positions = mesh.origin != Eigen::Vector3d::Zero();
+    settings.comment = write_settings.comment;
     write_ply(path, positions, {}, mesh.faces, settings);
   } else {
     throw UsageError(fmt::format("{}: cannot write mesh format '{}' (expected .ply or .glb)", path.string(), ext));

@@ -41,7 +41,7 @@ class OffReader {
     while (lines_.next(line)) {
       const std::size_t hash = line.find('#');
       if (hash != std::string_view::npos) line = line.substr(0, hash);
-      split_tokens(line, tokens_);
+      split_words(line, tokens_);
       if (!tokens_.empty()) return true;
     }
     tokens_.clear();
@@ -58,9 +58,7 @@ class OffReader {
   }
   double number(std::string_view tok) const {
     double v = 0.0;
-    const NumberStatus s = parse_double(tok, v);
-    if (s == NumberStatus::out_of_range) fail(fmt::format("number '{}' is out of range", tok));
-    if (s != NumberStatus::ok) fail(fmt::format("expected a number, found '{}'", tok));
+    if (const std::string problem = number_problem(tok, v); !problem.empty()) fail(problem);
     return v;
   }
 

@@ -3,10 +3,12 @@
 #include <benchmark/benchmark.h>
 
 #include <filesystem>
+#include <string>
 #include <thread>
 #include <unistd.h>
 
 #include "engine/cloud_io.hpp"
+#include "perf/bench_main.hpp"
 #include "library/ply.hpp"
 #include "library/random.hpp"
 
@@ -65,4 +67,4 @@ void BM_ReadCloudPlyDoubleSurvey(benchmark::State& state) { run(state, bench_fil
 
 BENCHMARK(BM_ReadCloudPlyFloat)->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(BM_ReadCloudPlyDoubleSurvey)->Unit(benchmark::kMillisecond)->UseRealTime();
-BENCHMARK_MAIN();
+int main(int argc, char** argv) { return jishou::perf::run_benchmarks(argc, argv); }

@@ -1,4 +1,5 @@
-// `jishou sample`: a template mesh -> point cloud, by area-uniform sampling or by virtual scanning.
+// `jishou sample`: a template (mesh file or library code) -> point cloud, by area-uniform sampling
+// or by virtual scanning; written as binary PLY (double x/y/z when survey coordinates need it).
 #include <fmt/format.h>
 
 #include <chrono>
@@ -8,17 +9,18 @@
 #include <nlohmann/json.hpp>
 #include <numbers>
 
+#include "engine/cloud_io.hpp"
 #include "engine/sampling.hpp"
 #include "library/error.hpp"
 #include "library/log.hpp"
-#include "library/mesh_io.hpp"
-#include "library/ply.hpp"
 #include "tools/command_registry.hpp"
+#include "tools/template_source.hpp"
 
 namespace {
 
 struct Options {
   std::string input;
+  std::string library;  // empty: the starter library
   std::size_t points = 0;
   double spacing = 0.0;
   int views = 0;
@@ -27,6 +29,10 @@ struct Options {
   std::size_t rays = 40000;
   double noise = 0.0;
   std::uint64_t seed = 1;
+  std::vector<double> at;  // survey position of the template origin (3 values) or empty
+  double yaw = 0.0;        // rotation about the template's z axis (degrees)
+  std::string match;       // collected cloud whose density area sampling matches
+  std::string scale_hint = "1";  // template -> scan scale for --match-density: a number or "eq1"
   std::string out;
   bool json = false;
 };
@@ -36,18 +42,36 @@ void run(const Options& o) {
   using namespace jishou;
   const auto t0 = std::chrono::steady_clock::now();
   if (fs::path(o.out).extension() != ".ply") throw UsageError(fmt::format("--out {}: must end in .ply", o.out));
-  if (o.views == 0 && (o.points > 0) == (o.spacing > 0.0))
-    throw UsageError("area sampling needs exactly one of --points N or --spacing S");
+  if (!o.match.empty() && (o.views > 0 || o.points > 0 || o.spacing > 0.0))
+    throw UsageError("--match-density is area sampling in place of --points/--spacing (and not with --views)");
+  if (o.views == 0 && o.match.empty() && (o.points > 0) == (o.spacing > 0.0))
+    throw UsageError("area sampling needs exactly one of --points N, --spacing S or --match-density CLOUD");
   if (o.spacing < 0.0 || !std::isfinite(o.spacing)) throw UsageError("--spacing must be > 0");
-  if (!fs::exists(o.input))
-    throw MissingInput(o.input, "no such mesh file (library codes are not supported by `jishou sample` yet)");
-  MeshFileInfo info;
-  const Mesh mesh = read_mesh(o.input, &info);
+  const cli::TemplateSource src = cli::resolve_template(o.input, o.library);
+  Mesh mesh = src.mesh;
+  // Pose: the scan of a template placed in a survey, turned by --yaw about z and moved to --at.
+  if (!std::isfinite(o.yaw)) throw UsageError("--yaw must be a finite angle in degrees");
+  if (o.yaw != 0.0) {
+    const double a = o.yaw * std::numbers::pi / 180.0, c = std::cos(a), s = std::sin(a);
+    for (auto& v : mesh.vertices) {
+      const double x = v.x(), y = v.y();
+      v = Eigen::Vector3f(float(c * x - s * y), float(s * x + c * y), v.z());
+    }
+    mesh.origin = Eigen::Vector3d(c * mesh.origin.x() - s * mesh.origin.y(), s * mesh.origin.x() + c * mesh.origin.y(),
+                                  mesh.origin.z());
+  }
+  if (!o.at.empty()) {
+    const Eigen::Vector3d at(o.at[0], o.at[1], o.at[2]);
+    if (!at.allFinite()) throw UsageError("--at needs three finite coordinates");
+    mesh.origin += at;
+  }
 
   Cloud cloud;
   nlohmann::json j;
   j["input"] = o.input;
   j["seed"] = o.seed;
+  if (!o.at.empty()) j["at"] = o.at;
+  j["yaw_deg"] = o.yaw;
   j["area_m2"] = mesh.area();
   if (o.views == 0) {
     if (o.noise != 0.0) throw UsageError("--noise applies to virtual scans only (give --views K)");
@@ -55,6 +79,31 @@ void run(const Options& o) {
     s.points = o.points;
     s.spacing = o.spacing;
     s.seed = o.seed;
+    if (!o.match.empty()) {
+      // Density matching: the samples, scaled by the hint, get the collected cloud's median spacing.
+      const Cloud scan = read_cloud(o.match);
+      double hint = 0.0;
+      if (o.scale_hint == "eq1") {
+        // The seed's Eq. 1: ratio of mean distances from the centroid, scan over a template sample.
+        SurfaceSampleSettings probe;
+        probe.points = 20000;
+        probe.seed = o.seed;
+        hint = scale_ratio_eq1(scan, sample_surface(mesh, probe, o.input).cloud);
+      } else {
+        try {
+          std::size_t used = 0;
+          hint = std::stod(o.scale_hint, &used);
+          if (used != o.scale_hint.size()) hint = 0.0;
+        } catch (const std::exception&) {
+          hint = 0.0;
+        }
+      }
+      if (!(hint > 0.0 && std::isfinite(hint)))
+        throw UsageError(fmt::format("--scale-hint '{}': give a number > 0 or eq1", o.scale_hint));
+      s = match_density(mesh, scan, hint, o.seed);
+      j["match_density"] = {{"cloud", o.match}, {"scale_hint", hint}, {"cloud_points", scan.size()},
+                            {"cloud_median_spacing_m", median_spacing(scan, 20000, o.seed)}};
+    }
     SampleResult r = sample_surface(mesh, s, o.input);
     cloud = std::move(r.cloud);
     j["mode"] = "area";
@@ -84,12 +133,7 @@ void run(const Options& o) {
   }
   if (cloud.size() >= 2) j["median_spacing_m"] = median_spacing(cloud, 20000, o.seed);
 
-  std::vector<Eigen::Vector3d> full(cloud.size());
-  for (std::size_t i = 0; i < cloud.size(); ++i) full[i] = cloud.point(i);
-  PlyWriteSettings ws;
-  ws.double_positions = !cloud.origin.isZero();  // survey-sized coordinates need double
-  ws.comment = fmt::format("jishou sample {} seed {}", fs::path(o.input).filename().string(), o.seed);
-  write_ply(o.out, full, cloud.normals, {}, ws);
+  write_cloud_ply(o.out, cloud);
 
   const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   j["points"] = cloud.size();
@@ -109,8 +153,12 @@ void run(const Options& o) {
 
 void setup(CLI::App& app, int&) {
   auto opts = std::make_shared<Options>();
-  auto* sub = app.add_subcommand("sample", "Turn a template mesh into a point cloud (area sampling or virtual scan)");
-  sub->add_option("mesh", opts->input, "Mesh file (.obj .ply .stl .off .gltf .glb)")->required();
+  auto* sub = app.add_subcommand("sample", "Turn a template (library code or mesh file) into a point cloud (area "
+                                           "sampling or virtual scan)");
+  sub->add_option("TEMPLATE", opts->input,
+                  "Library code (e.g. SARDEZS04) or mesh file (.obj .ply .stl .off .gltf .glb)")
+      ->required();
+  sub->add_option("--library", opts->library, "Library folder for a code (default: the starter library)");
   auto* pts = sub->add_option("--points", opts->points,
                               "Area mode: number of samples. Scan mode: keep at most N hits");
   auto* sp = sub->add_option("--spacing", opts->spacing,
@@ -126,9 +174,19 @@ void setup(CLI::App& app, int&) {
   sub->add_option("--noise", opts->noise, "Scan mode: Gaussian noise sigma per coordinate (m)")
       ->check(CLI::NonNegativeNumber);
   sub->add_option("--seed", opts->seed, "Random seed (same seed, same cloud)")->capture_default_str();
+  sub->add_option("--match-density", opts->match,
+                  "Area mode: as many samples as give this collected cloud's median spacing (.ply .pcd .las ...)");
+  sub->add_option("--scale-hint", opts->scale_hint,
+                  "With --match-density: template -> cloud scale, a number or eq1 (the seed's Eq. 1 ratio)")
+      ->capture_default_str();
+  sub->add_option("--at", opts->at, "Place the template origin at X Y Z (survey coordinates, m)")->expected(3);
+  sub->add_option("--yaw", opts->yaw, "Turn the template about its z axis first (degrees)");
   sub->add_option("--out", opts->out, "Output cloud (.ply, binary, with normals)")->required();
   sub->add_flag("--json", opts->json, "Print the summary as JSON");
-  sub->footer(jishou::cli::example("jishou sample lion.ply --spacing 0.005 --views 6 --noise 0.001 --out lion_scan.ply"));
+  sub->footer(jishou::cli::example("jishou sample SARDEZS04 --spacing 0.005 --views 6 --noise 0.001 --at 500000 "
+                                   "4400000 50 --yaw 30 --out lion_scan.ply") +
+              "  jishou sample lion.obj --points 100000 --out lion_cloud.ply\n"
+              "  jishou sample SARDEZS04 --match-density survey_crop.las --scale-hint eq1 --out lion_dense.ply\n");
   sub->callback([opts] { run(*opts); });
 }
 

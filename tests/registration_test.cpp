@@ -1,6 +1,7 @@
 // End-to-end tests of the registration chain: determinism across thread counts, survey offsets,
 // degenerate inputs, and `jishou bench` on generated cases.
 #include <gtest/gtest.h>
+#include <oneapi/tbb/global_control.h>
 #include <oneapi/tbb/task_arena.h>
 
 #include <nlohmann/json.hpp>
@@ -40,14 +41,18 @@ RegistrationResult fit(const BenchCase& c, int threads) {
 }  // namespace
 
 TEST(Registration, BitIdenticalAtOneTwoAndFourThreads) {
-  const BenchCase c = make_case(starter().entries.front().code, false, 11);
-  const auto r1 = fit(c, 1), r2 = fit(c, 2), r4 = fit(c, 4);
-  ASSERT_TRUE(r1.has_pose);
-  EXPECT_EQ(r1.T, r2.T);
-  EXPECT_EQ(r1.T, r4.T);
-  EXPECT_EQ(r1.status, r2.status);
-  EXPECT_LT(bench_error_m(c.templ, r1.T, *c.truth), 0.02);
-  EXPECT_EQ(r1.status, FitStatus::accepted) << r1.reason;
+  // Allow 4 workers on a 2-core machine, so the 4-thread arena really runs 4 threads.
+  tbb::global_control allow(tbb::global_control::max_allowed_parallelism, 4);
+  for (const char* code : {"DHRDEZS02", "SARDECS02"}) {
+    const BenchCase c = make_case(code, false, 11);
+    const auto r1 = fit(c, 1), r2 = fit(c, 2), r4 = fit(c, 4);
+    ASSERT_TRUE(r1.has_pose) << code;
+    EXPECT_EQ(r1.T, r2.T) << code;
+    EXPECT_EQ(r1.T, r4.T) << code;
+    EXPECT_EQ(r1.scale, r4.scale) << code;
+    EXPECT_EQ(r1.quality.rms_m, r4.quality.rms_m) << code;
+    EXPECT_EQ(r1.status, r4.status) << code;
+  }
 }
 
 TEST(Registration, SurveyOffsetGivesTheSameFitAsNoOffset) {

@@ -1,0 +1,76 @@
+// The run ledger: SQLite in WAL mode in the output folder (OUT/ledger.sqlite). Tables runs,
+// buildings, components (and meta). Every write is one transaction, so a kill -9 at any point
+// leaves the rows of finished work and nothing half-written. Not thread-safe: one owner thread.
+#pragma once
+#include <filesystem>
+#include <optional>
+#include <string>
+#include <vector>
+
+struct sqlite3;
+
+namespace jishou {
+
+inline constexpr const char* kLedgerFile = "ledger.sqlite";
+
+struct LedgerBuilding {
+  std::string id;
+  std::string dir;
+  std::string input_hash, config_hash;
+  std::string status;       // pending, done, failed
+  int components = 0, placed = 0, rejected = 0, skipped = 0;
+  double seconds = 0;
+  std::string error;        // why a building failed to load
+  std::string summary;      // JSON of the building's summary (counts, ridge check, accuracy)
+};
+
+struct LedgerComponent {
+  std::string building;
+  int index = 0;
+  std::string detection, code, status, reason;
+  std::string result;       // JSON row of placements.json
+  double seconds = 0;
+  long long run_id = 0;
+};
+
+struct LedgerRun {
+  long long id = 0;
+  double started = 0, finished = 0;  // Unix seconds
+  std::string status;                // running, finished, cancelled, failed
+  std::string command, config_hash;
+  int threads = 0;
+  bool resumed = false;
+};
+
+class Ledger {
+ public:
+  // Opens (creating when `create`) OUT/ledger.sqlite; TemporaryFailure when SQLite fails,
+  // MissingInput when it is absent and !create, DataError when the file is not a jishou ledger.
+  Ledger(const std::filesystem::path& out_dir, bool create);
+  ~Ledger();
+  Ledger(const Ledger&) = delete;
+  Ledger& operator=(const Ledger&) = delete;
+
+  static bool exists(const std::filesystem::path& out_dir);
+
+  long long begin_run(const std::string& command, const std::string& config_hash, int threads, bool resumed);
+  void end_run(long long run_id, const std::string& status);
+
+  std::optional<LedgerBuilding> building(const std::string& id) const;
+  // Inserts or replaces a building as pending; when `keep_components` is false its component rows go.
+  void plan_building(const LedgerBuilding& b, bool keep_components);
+  void finish_building(const LedgerBuilding& b);
+
+  std::vector<LedgerComponent> components(const std::string& building) const;
+  void add_component(const LedgerComponent& c);
+
+  std::vector<LedgerRun> runs() const;
+  std::vector<LedgerBuilding> buildings() const;
+
+ private:
+  void exec(const char* sql) const;
+  sqlite3* db_ = nullptr;
+  std::filesystem::path file_;
+};
+
+}  // namespace jishou

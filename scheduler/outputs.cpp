@@ -1,0 +1,377 @@
+#include "scheduler/outputs.hpp"
+
+#include <fmt/format.h>
+#include <unistd.h>
+
+#include <Eigen/Geometry>
+#include <OpenImageIO/imageio.h>
+#include <algorithm>
+#include <atomic>
+#include <limits>
+#include <cmath>
+#include <cstring>
+#include <map>
+
+#include "engine/embree_scene.hpp"
+#include "library/atomic_file.hpp"
+#include "library/error.hpp"
+
+namespace jishou {
+namespace fs = std::filesystem;
+using Eigen::Vector3d;
+
+namespace {
+
+nlohmann::json mat_json(const Eigen::Matrix4d& T) {
+  nlohmann::json a = nlohmann::json::array();
+  for (int r = 0; r < 4; ++r) a.push_back({T(r, 0), T(r, 1), T(r, 2), T(r, 3)});
+  return a;
+}
+
+Vector3d apply(const Eigen::Matrix4d& T, const Vector3d& v) {
+  return T.topLeftCorner<3, 3>() * v + T.topRightCorner<3, 1>();
+}
+
+}  // namespace
+
+int lod_reached(double rms) {
+  int best = 0;
+  for (const auto& l : lod_tolerance_table())
+    if (rms <= l.tolerance_m) best = std::max(best, l.lod);
+  return best;
+}
+
+nlohmann::ordered_json outcome_to_json(const ComponentOutcome& c) {
+  nlohmann::ordered_json j;
+  j["index"] = c.index;
+  j["detection"] = c.detection;
+  j["code"] = c.code;
+  j["class"] = c.cls;
+  j["confidence"] = c.confidence;
+  j["status"] = c.status;
+  j["reason"] = c.reason;
+  if (c.has_pose) {
+    j["T"] = mat_json(c.T);
+    j["scale"] = {c.scale.x(), c.scale.y(), c.scale.z()};
+    j["rms_m"] = c.rms_m;
+    j["coverage"] = c.coverage;
+  } else {
+    j["T"] = nullptr;
+  }
+  j["lod"] = c.lod;
+  j["tried"] = c.tried;
+  j["crop_points"] = c.crop_points;
+  return j;
+}
+
+ComponentOutcome outcome_from_json(const nlohmann::json& j, const std::string& where) {
+  try {
+    ComponentOutcome c;
+    c.index = j.at("index").get<int>();
+    c.detection = j.at("detection").get<std::string>();
+    c.code = j.at("code").get<std::string>();
+    c.cls = j.at("class").get<std::string>();
+    c.confidence = j.at("confidence").get<double>();
+    c.status = j.at("status").get<std::string>();
+    c.reason = j.at("reason").get<std::string>();
+    c.has_pose = !j.at("T").is_null();
+    if (c.has_pose) {
+      for (int r = 0; r < 4; ++r)
+        for (int k = 0; k < 4; ++k) c.T(r, k) = j["T"].at(std::size_t(r)).at(std::size_t(k)).get<double>();
+      for (int k = 0; k < 3; ++k) c.scale(k) = j.at("scale").at(std::size_t(k)).get<double>();
+      c.rms_m = j.at("rms_m").get<double>();
+      c.coverage = j.at("coverage").get<double>();
+    }
+    c.lod = j.at("lod").get<int>();
+    c.tried = j.at("tried").get<std::vector<std::string>>();
+    c.crop_points = j.at("crop_points").get<std::size_t>();
+    return c;
+  } catch (const nlohmann::json::exception& e) {
+    throw DataError(where + ": malformed component row: " + e.what());
+  }
+}
+
+nlohmann::ordered_json ridge_check(const BuildingInput& b, const Library& lib, const std::vector<ComponentOutcome>& comps,
+                                   const Vector3d& centre) {
+  struct Item {
+    double dist;
+    Beast beast;
+  };
+  std::map<std::string, std::vector<Item>> ridges;
+  for (const auto& c : comps) {
+    if (c.status != "placed") continue;
+    const Entry* e = lib.find(c.code);
+    if (!e || e->category != Category::zou_shou) continue;
+    const Vector3d p = c.T.topRightCorner<3, 1>() - centre;
+    const std::string q = fmt::format("{}x{}y", p.x() >= 0 ? '+' : '-', p.y() >= 0 ? '+' : '-');
+    ridges[q].push_back({p.head<2>().norm(), e->beast});
+  }
+  nlohmann::ordered_json out;
+  out["rule"] = "immortal first, then the row order; odd count ≤ 9 behind the immortal (10 only on DH)";
+  out["grade"] = b.grade;
+  out["ridges"] = nlohmann::json::array();
+  nlohmann::json anomalies = nlohmann::json::array();
+  for (auto& [q, items] : ridges) {
+    std::sort(items.begin(), items.end(), [](const Item& x, const Item& y) { return x.dist > y.dist; });
+    std::vector<Beast> row;
+    nlohmann::json names = nlohmann::json::array();
+    for (const auto& it : items) {
+      row.push_back(it.beast);
+      names.push_back(std::string(to_string(it.beast)));
+    }
+    RuleCheck rc = check_ridge_row(b.roof_type, row);
+    const int behind = int(row.size()) - (!row.empty() && row[0] == Beast::immortal ? 1 : 0);
+    if (behind != b.grade) {
+      rc.ok = false;
+      rc.reasons.push_back(fmt::format("{} beasts behind the immortal, building.toml grade says {}", behind, b.grade));
+    }
+    for (const auto& r : rc.reasons) anomalies.push_back(fmt::format("ridge {}: {}", q, r));
+    out["ridges"].push_back({{"ridge", q}, {"beasts", names}, {"ok", rc.ok}, {"reasons", rc.reasons}});
+  }
+  out["anomalies"] = anomalies;
+  out["ok"] = anomalies.empty();
+  return out;
+}
+
+nlohmann::ordered_json accuracy_against_truth(const std::vector<TruthComponent>& truth,
+                                              const std::vector<ComponentOutcome>& comps, const MeshLookup& mesh) {
+  const double tol = lod_tolerance_m(300);
+  std::vector<bool> matched(truth.size(), false);
+  int within = 0, misplaced = 0, false_placements = 0;
+  nlohmann::json errors = nlohmann::json::array();
+  for (const auto& c : comps) {
+    if (c.status != "placed") continue;
+    const Mesh& m = mesh(c.code);
+    double best = 1e300;
+    std::size_t best_i = truth.size();
+    double nearest = 1e300;
+    const Vector3d pc = c.T.topRightCorner<3, 1>();
+    for (std::size_t i = 0; i < truth.size(); ++i) {
+      nearest = std::min(nearest, (truth[i].T.topRightCorner<3, 1>() - pc).norm());
+      if (matched[i] || truth[i].code != c.code) continue;
+      const Eigen::Matrix4d D = c.T - truth[i].T;
+      double sum = 0;
+      const std::size_t step = std::max<std::size_t>(1, m.vertices.size() / 2000);
+      std::size_t n = 0;
+      for (std::size_t v = 0; v < m.vertices.size(); v += step, ++n) sum += apply(D, m.vertex(v)).squaredNorm();
+      const double err = std::sqrt(sum / double(std::max<std::size_t>(1, n)));
+      if (err < best) best = err, best_i = i;
+    }
+    if (best_i < truth.size() && best <= tol) {
+      matched[best_i] = true;
+      ++within;
+      errors.push_back(best);
+    } else if (nearest < 0.5) {
+      ++misplaced;
+    } else {
+      ++false_placements;
+    }
+  }
+  const int missed = int(std::count(matched.begin(), matched.end(), false));
+  nlohmann::ordered_json j;
+  j["truth_components"] = truth.size();
+  j["placed_within_lod300"] = within;
+  j["misplaced"] = misplaced;
+  j["false_placements"] = false_placements;
+  j["missed"] = missed;
+  j["fraction_within_lod300"] = truth.empty() ? 0.0 : double(within) / double(truth.size());
+  std::vector<double> e = errors.get<std::vector<double>>();
+  std::sort(e.begin(), e.end());
+  j["median_error_m"] = e.empty() ? 0.0 : e[e.size() / 2];
+  return j;
+}
+
+// ---- GLB -----------------------------------------------------------------------------------------
+
+std::string roof_glb_bytes(const std::string& building_id, const std::vector<ComponentOutcome>& comps,
+                           const MeshLookup& mesh, const Vector3d& offset) {
+  std::vector<std::string> codes;
+  for (const auto& c : comps)
+    if (c.status == "placed" && std::find(codes.begin(), codes.end(), c.code) == codes.end()) codes.push_back(c.code);
+  std::sort(codes.begin(), codes.end());
+  std::string bin;
+  nlohmann::ordered_json g;
+  g["asset"] = {{"version", "2.0"}, {"generator", "jishou run"}};
+  g["scene"] = 0;
+  g["scenes"] = nlohmann::json::array({{{"name", building_id}, {"nodes", {0}}}});
+  nlohmann::json meshes = nlohmann::json::array(), accessors = nlohmann::json::array(), views = nlohmann::json::array();
+  auto pad4 = [&] {
+    while (bin.size() % 4) bin.push_back('\0');
+  };
+  for (const auto& code : codes) {
+    const Mesh& m = mesh(code);
+    Eigen::Vector3f lo = Eigen::Vector3f::Constant(1e30f), hi = -lo;
+    const std::size_t pos_off = bin.size();
+    for (std::size_t i = 0; i < m.vertices.size(); ++i) {
+      const Eigen::Vector3f v = m.vertex(i).cast<float>();  // template frame (small coordinates)
+      lo = lo.cwiseMin(v);
+      hi = hi.cwiseMax(v);
+      bin.append(reinterpret_cast<const char*>(v.data()), 12);
+    }
+    const std::size_t pos_len = bin.size() - pos_off;
+    pad4();
+    const std::size_t idx_off = bin.size();
+    for (const auto& f : m.faces) bin.append(reinterpret_cast<const char*>(f.data()), 12);
+    const std::size_t idx_len = bin.size() - idx_off;
+    const int view0 = int(views.size()), acc0 = int(accessors.size());
+    views.push_back({{"buffer", 0}, {"byteOffset", pos_off}, {"byteLength", pos_len}, {"target", 34962}});
+    views.push_back({{"buffer", 0}, {"byteOffset", idx_off}, {"byteLength", idx_len}, {"target", 34963}});
+    accessors.push_back({{"bufferView", view0}, {"componentType", 5126}, {"count", m.vertices.size()}, {"type", "VEC3"},
+                         {"min", {lo.x(), lo.y(), lo.z()}}, {"max", {hi.x(), hi.y(), hi.z()}}});
+    accessors.push_back(
+        {{"bufferView", view0 + 1}, {"componentType", 5125}, {"count", 3 * m.faces.size()}, {"type", "SCALAR"}});
+    meshes.push_back({{"name", code},
+                      {"primitives", {{{"attributes", {{"POSITION", acc0}}}, {"indices", acc0 + 1}, {"mode", 4}, {"material", 0}}}}});
+  }
+  nlohmann::json nodes = nlohmann::json::array();
+  nlohmann::json children = nlohmann::json::array();
+  nlohmann::json root = {{"name", building_id},
+                         {"translation", {offset.x(), offset.y(), offset.z()}},
+                         {"extras", {{"survey_offset", {offset.x(), offset.y(), offset.z()}},
+                                     {"frame", "children are in a local frame; add survey_offset for survey coordinates"}}}};
+  nodes.push_back(root);
+  for (const auto& c : comps) {
+    if (c.status != "placed") continue;
+    const int mi = int(std::find(codes.begin(), codes.end(), c.code) - codes.begin());
+    Eigen::Matrix4d L = c.T;
+    L.topRightCorner<3, 1>() -= offset;
+    nlohmann::json mat = nlohmann::json::array();
+    for (int col = 0; col < 4; ++col)
+      for (int r = 0; r < 4; ++r) mat.push_back(L(r, col));  // glTF: column-major
+    children.push_back(int(nodes.size()));
+    nodes.push_back({{"name", fmt::format("{} {}", c.detection, c.code)},
+                     {"mesh", mi},
+                     {"matrix", mat},
+                     {"extras", {{"detection", c.detection}, {"code", c.code}, {"class", c.cls}, {"rms_m", c.rms_m}}}});
+  }
+  if (!children.empty()) nodes[0]["children"] = children;
+  g["nodes"] = nodes;
+  if (!codes.empty()) {
+    g["meshes"] = meshes;
+    g["accessors"] = accessors;
+    g["bufferViews"] = views;
+    g["buffers"] = nlohmann::json::array({{{"byteLength", bin.size()}}});
+    g["materials"] = nlohmann::json::array(
+        {{{"name", "placed"}, {"pbrMetallicRoughness", {{"baseColorFactor", {0.35, 0.75, 0.35, 1.0}}, {"metallicFactor", 0.0}}}}});
+  }
+  std::string json = g.dump();
+  while (json.size() % 4) json.push_back(' ');
+  pad4();
+  std::string out;
+  auto u32 = [&](std::uint32_t v) { out.append(reinterpret_cast<const char*>(&v), 4); };
+  const std::uint32_t total = 12 + 8 + std::uint32_t(json.size()) + (bin.empty() ? 0 : 8 + std::uint32_t(bin.size()));
+  u32(0x46546C67);  // "glTF"
+  u32(2);
+  u32(total);
+  u32(std::uint32_t(json.size()));
+  u32(0x4E4F534A);  // "JSON"
+  out += json;
+  if (!bin.empty()) {
+    u32(std::uint32_t(bin.size()));
+    u32(0x004E4942);  // "BIN\0"
+    out += bin;
+  }
+  return out;
+}
+
+// ---- preview -------------------------------------------------------------------------------------
+
+std::vector<unsigned char> render_preview(const Cloud& scan, const std::vector<ComponentOutcome>& comps,
+                                          const MeshLookup& mesh, int W, int H) {
+  std::vector<unsigned char> rgb(std::size_t(W) * std::size_t(H) * 3, 255);
+  if (scan.empty()) return rgb;
+  const auto [blo, bhi] = scan.bounds();
+  const Vector3d centre = 0.5 * (blo + bhi);
+  const double az = -60.0 * M_PI / 180, el = 40.0 * M_PI / 180;
+  const Vector3d f = -Vector3d(std::cos(el) * std::cos(az), std::cos(el) * std::sin(az), std::sin(el));  // view dir
+  const Vector3d r = f.cross(Vector3d::UnitZ()).normalized(), u = r.cross(f);
+  // Fit the bounding box into the image.
+  double xmin = 1e300, xmax = -1e300, ymin = 1e300, ymax = -1e300;
+  for (int i = 0; i < 8; ++i) {
+    const Vector3d c((i & 1) ? bhi.x() : blo.x(), (i & 2) ? bhi.y() : blo.y(), (i & 4) ? bhi.z() : blo.z());
+    const Vector3d d = c - centre;
+    xmin = std::min(xmin, d.dot(r)), xmax = std::max(xmax, d.dot(r));
+    ymin = std::min(ymin, d.dot(u)), ymax = std::max(ymax, d.dot(u));
+  }
+  const double px = 1.04 * std::max((xmax - xmin) / W, (ymax - ymin) / H);  // metres per pixel
+  const double cx = 0.5 * (xmin + xmax), cy = 0.5 * (ymin + ymax);
+  std::vector<float> depth(std::size_t(W) * H, std::numeric_limits<float>::infinity());
+  std::vector<float> shade(std::size_t(W) * H, 0);
+  const double zrange = std::max(1e-6, bhi.z() - blo.z());
+  const std::size_t step = std::max<std::size_t>(1, scan.size() / 400000);
+  for (std::size_t i = 0; i < scan.size(); i += step) {
+    const Vector3d d = (scan.origin - centre) + scan.points[i].cast<double>();
+    const int x = int(std::floor((d.dot(r) - cx) / px + W / 2.0)), y = int(std::floor(H / 2.0 - (d.dot(u) - cy) / px));
+    if (x < 0 || y < 0 || x >= W || y >= H) continue;
+    const float z = float(d.dot(f));
+    const std::size_t k = std::size_t(y) * W + std::size_t(x);
+    if (z < depth[k]) depth[k] = z, shade[k] = float(0.35 + 0.5 * ((d.z() + centre.z() - blo.z()) / zrange));
+  }
+  // Fitted templates, in the frame centred on `centre`.
+  Mesh scene;
+  std::vector<int> face_status;  // 0 placed, 1 rejected
+  for (const auto& c : comps) {
+    if (!c.has_pose) continue;
+    const Mesh& m = mesh(c.code);
+    const auto base = std::uint32_t(scene.vertices.size());
+    Eigen::Matrix4d T = c.T;
+    T.topRightCorner<3, 1>() -= centre;
+    for (std::size_t i = 0; i < m.vertices.size(); ++i) scene.vertices.push_back(apply(T, m.vertex(i)).cast<float>());
+    for (const auto& fc : m.faces) {
+      scene.faces.push_back({base + fc[0], base + fc[1], base + fc[2]});
+      face_status.push_back(c.status == "placed" ? 0 : 1);
+    }
+  }
+  std::vector<RayHit> hits;
+  if (!scene.faces.empty()) {
+    EmbreeScene es(scene, "preview");
+    std::vector<Ray> rays(std::size_t(W) * H);
+    for (int y = 0; y < H; ++y)
+      for (int x = 0; x < W; ++x) {
+        Ray& ray = rays[std::size_t(y) * W + std::size_t(x)];
+        const double sx = (x + 0.5 - W / 2.0) * px + cx, sy = (H / 2.0 - y - 0.5) * px + cy;
+        ray.origin = (r * sx + u * sy - f * 1000.0).cast<float>();
+        ray.direction = f.cast<float>();
+      }
+    hits.resize(rays.size());
+    es.intersect(rays, hits);
+  }
+  const Vector3d light = Vector3d(0.3, -0.5, 0.8).normalized();
+  for (std::size_t k = 0; k < depth.size(); ++k) {
+    unsigned char* p = &rgb[3 * k];
+    if (!hits.empty() && hits[k].hit && double(hits[k].t) - 1000.0 <= double(depth[k]) + 0.03) {
+      const double lit = 0.3 + 0.7 * std::abs(hits[k].normal.cast<double>().dot(light));
+      const double col[2][3] = {{0.25, 0.85, 0.3}, {0.95, 0.25, 0.2}};
+      const int s = face_status[hits[k].primitive];
+      for (int c = 0; c < 3; ++c) p[c] = (unsigned char)std::clamp(255.0 * lit * col[s][c], 0.0, 255.0);
+    } else if (std::isfinite(depth[k])) {
+      const auto g = (unsigned char)std::clamp(255.0 * shade[k], 0.0, 255.0);
+      p[0] = p[1] = p[2] = g;
+    }
+  }
+  return rgb;
+}
+
+void write_png_atomic(const fs::path& path, const std::vector<unsigned char>& rgb, int W, int H) {
+  static std::atomic<unsigned> counter{0};
+  const fs::path tmp = path.parent_path() / fmt::format(".{}.{}.{}.png", path.filename().string(), ::getpid(), counter++);
+  fs::create_directories(path.parent_path());
+  {
+    auto out = OIIO::ImageOutput::create(tmp.string());
+    if (!out) throw TemporaryFailure(path.string() + ": OpenImageIO cannot write PNG: " + OIIO::geterror());
+    OIIO::ImageSpec spec(W, H, 3, OIIO::TypeDesc::UINT8);
+    spec.attribute("Software", "jishou");
+    if (!out->open(tmp.string(), spec) || !out->write_image(OIIO::TypeDesc::UINT8, rgb.data()) || !out->close()) {
+      const std::string err = out->geterror();
+      std::error_code ec;
+      fs::remove(tmp, ec);
+      throw TemporaryFailure(path.string() + ": writing PNG failed: " + err);
+    }
+  }
+  const std::string bytes = read_file(tmp);
+  std::error_code ec;
+  fs::remove(tmp, ec);
+  write_text_atomic(path, bytes);
+}
+
+}  // namespace jishou

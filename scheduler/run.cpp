@@ -1,0 +1,652 @@
+#include "scheduler/run.hpp"
+
+#include <fmt/format.h>
+#include <oneapi/tbb/flow_graph.h>
+#include <oneapi/tbb/task_arena.h>
+#include <oneapi/tbb/task_group.h>
+
+#include <chrono>
+#include <cmath>
+#include <cstdlib>
+#include <future>
+#include <map>
+#include <memory>
+#include <mutex>
+#include <thread>
+
+#include "engine/cloud_io.hpp"
+#include "engine/registration.hpp"
+#include "engine/sampling.hpp"
+#include "library/atomic_file.hpp"
+#include "library/cpus.hpp"
+#include "library/error.hpp"
+#include "library/log.hpp"
+#include "library/random.hpp"
+#include "library/sha256.hpp"
+#include "library/starter_library.hpp"
+#include "scheduler/ledger.hpp"
+#include "scheduler/outputs.hpp"
+
+namespace jishou {
+namespace fs = std::filesystem;
+namespace flow = tbb::flow;
+using Clock = std::chrono::steady_clock;
+
+void maybe_test_crash(const char* point, std::size_t count) {
+  const char* env = std::getenv("JISHOU_TEST_CRASH");
+  if (!env) return;
+  const std::string s(env);
+  const auto colon = s.find(':');
+  if (colon == std::string::npos || s.substr(0, colon) != point) return;
+  if (std::strtoull(s.c_str() + colon + 1, nullptr, 10) == count) std::_Exit(137);
+}
+
+namespace {
+
+double since(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
+
+std::uint64_t fnv1a(const std::string& s) {
+  std::uint64_t h = 0xcbf29ce484222325ull;
+  for (unsigned char c : s) h = (h ^ c) * 0x100000001b3ull;
+  return h;
+}
+
+struct BuildingPlan {
+  BuildingInput input;
+  std::vector<Detection> detections;
+  std::vector<TruthComponent> truth;
+  std::string input_hash;
+  std::map<int, ComponentOutcome> done;  // finished in an earlier run (resume)
+  std::size_t seq0 = 0;                  // first global sequence number (detections, then the end marker)
+};
+
+struct BuildingState {
+  const BuildingPlan* plan = nullptr;
+  std::shared_ptr<const Cloud> cloud;  // null when loading failed
+  std::string error;
+  Clock::time_point start;
+};
+
+struct ComponentTask {
+  std::size_t seq = 0;
+  std::shared_ptr<BuildingState> b;
+  int index = -1;  // -1: the building's end marker
+};
+
+struct ComponentResult {
+  std::size_t seq = 0;
+  std::shared_ptr<BuildingState> b;
+  int index = -1;
+  ComponentOutcome outcome;
+  double seconds = 0;
+  bool from_ledger = false;
+  bool cancelled = false;
+};
+
+// Meshes of the library, loaded once; template models cached per (code, density bucket).
+class TemplateStore {
+ public:
+  explicit TemplateStore(const Library& lib) : lib_(lib) {}
+  const Mesh& mesh(const std::string& code) {
+    std::lock_guard<std::mutex> lock(mesh_mutex_);
+    auto it = meshes_.find(code);
+    if (it != meshes_.end()) return *it->second;
+    const Entry* e = lib_.find(code);
+    if (!e) throw DataError(fmt::format("code {} is not in the library {}", code, lib_.dir.string()));
+    auto m = std::make_shared<Mesh>(load_mesh(lib_, *e));
+    return *meshes_.emplace(code, m).first->second;
+  }
+  std::shared_ptr<const TemplateModel> model(const std::string& code, int bucket, std::uint64_t seed) {
+    std::shared_future<std::shared_ptr<const TemplateModel>> fut;
+    std::promise<std::shared_ptr<const TemplateModel>> prom;
+    bool mine = false;
+    {
+      std::lock_guard<std::mutex> lock(model_mutex_);
+      auto key = std::make_pair(code, bucket);
+      auto it = models_.find(key);
+      if (it == models_.end()) {
+        fut = prom.get_future().share();
+        models_.emplace(key, fut);
+        mine = true;
+      } else {
+        fut = it->second;
+      }
+    }
+    if (mine) {
+      try {
+        TemplateSettings ts;
+        ts.seed = seed;
+        ts.dense_spacing = std::pow(2.0, bucket / 2.0) / 2.0;  // twice the scan density (template units)
+        const Mesh& m = mesh(code);
+        std::shared_ptr<const TemplateModel> mod;
+        tbb::this_task_arena::isolate([&] { mod = prepare_template(m, ts); });
+        prom.set_value(mod);
+      } catch (...) {
+        prom.set_exception(std::current_exception());
+      }
+    }
+    return fut.get();
+  }
+  std::size_t models() {
+    std::lock_guard<std::mutex> lock(model_mutex_);
+    return models_.size();
+  }
+
+ private:
+  const Library& lib_;
+  std::mutex mesh_mutex_, model_mutex_;
+  std::map<std::string, std::shared_ptr<Mesh>> meshes_;
+  std::map<std::pair<std::string, int>, std::shared_future<std::shared_ptr<const TemplateModel>>> models_;
+};
+
+int roof_rank(const std::string& rt) {
+  const auto t = roof_type_table();
+  for (std::size_t i = 0; i < t.size(); ++i)
+    if (rt == t[i].code) return int(i);
+  return 0;
+}
+
+std::string class_of(const Library& lib, const std::string& code) {
+  const Entry* e = lib.find(code);
+  if (!e) return "";
+  if (e->category != Category::other)
+    for (const auto& dc : detector_classes())
+      if (dc.category == e->category && dc.beast == e->beast) return dc.label;
+  return e->names.pinyin;
+}
+
+// Candidate codes of a detection: codes as given (when in the library); a class label becomes the
+// library's codes of that class on the nearest roof type, its confidence split evenly among them.
+std::vector<Candidate> candidates_for(const Detection& d, const Library& lib, const std::string& roof,
+                                      std::vector<std::string>& unknown) {
+  std::map<std::string, double> best;
+  auto add = [&](const std::string& code, const std::string& label, double conf) {
+    if (!code.empty()) {
+      if (!lib.find(code)) {
+        unknown.push_back(code);
+        return;
+      }
+      best[code] = std::max(best[code], conf);
+      return;
+    }
+    const DetectorClass* dc = nullptr;
+    for (const auto& c : detector_classes())
+      if (label == c.label) dc = &c;
+    std::map<int, std::vector<std::string>> by_distance;
+    for (const Entry& e : lib.entries)
+      if (dc && e.category == dc->category && e.beast == dc->beast)
+        by_distance[std::abs(roof_rank(e.code.substr(0, 2)) - roof_rank(roof))].push_back(e.code);
+    if (by_distance.empty()) {
+      unknown.push_back(label);
+      return;
+    }
+    const auto& codes = by_distance.begin()->second;
+    for (const auto& c : codes) best[c] = std::max(best[c], conf / double(codes.size()));
+  };
+  add(d.code, d.label, d.confidence);
+  for (const auto& a : d.alternatives) add(a.code, a.label, a.confidence);
+  std::vector<Candidate> out;
+  for (const auto& [code, conf] : best) out.push_back({code, conf});
+  return out;
+}
+
+ComponentOutcome register_component(const BuildingState& b, int index, const RunSettings& st, const Library& lib,
+                                    TemplateStore& store) {
+  const BuildingPlan& plan = *b.plan;
+  const Detection& d = plan.detections[std::size_t(index)];
+  ComponentOutcome o;
+  o.index = index;
+  o.detection = d.id;
+  o.code = d.code;
+  o.confidence = d.confidence;
+  std::vector<std::string> unknown;
+  std::vector<Candidate> cands = candidates_for(d, lib, plan.input.roof_type, unknown);
+  if (!cands.empty()) {
+    const auto top = std::max_element(cands.begin(), cands.end(), [](const Candidate& x, const Candidate& y) {
+      return x.confidence != y.confidence ? x.confidence < y.confidence : x.code > y.code;
+    });
+    o.code = top->code;
+    o.confidence = top->confidence;
+  }
+  o.cls = class_of(lib, o.code);
+  if (o.cls.empty()) o.cls = d.label;
+  if (!b.cloud) {
+    o.reason = "building not loaded: " + b.error;
+    return o;
+  }
+  if (cands.empty()) {
+    o.reason = fmt::format("no library template for the detected type ({})", fmt::join(unknown, ", "));
+    return o;
+  }
+  // Crop: the region grown by the margin.
+  const auto [rlo, rhi] = d.region.bounds(0);
+  const double margin = st.crop_margin_fraction * (rhi - rlo).maxCoeff() + st.crop_margin_m;
+  const auto [lo, hi] = d.region.bounds(margin);
+  const Cloud& cloud = *b.cloud;
+  const Eigen::Vector3f llo = (lo - cloud.origin).cast<float>(), lhi = (hi - cloud.origin).cast<float>();
+  Cloud crop;
+  crop.origin = cloud.origin;
+  for (const auto& p : cloud.points)
+    if ((p.array() >= llo.array()).all() && (p.array() <= lhi.array()).all()) crop.points.push_back(p);
+  o.crop_points = crop.size();
+  if (crop.size() < 30) {
+    o.reason = fmt::format("only {} scan points in the region (need 30)", crop.size());
+    return o;
+  }
+  const std::uint64_t seed = mix64(st.seed ^ fnv1a(plan.input.id + "/" + d.id));
+  const double scan_spacing = median_spacing(crop, 2000, seed);
+  std::map<std::string, RegistrationResult> results;
+  auto fit = [&](const std::string& code) -> TypeFit {
+    const Entry& e = *lib.find(code);
+    const Mesh& m = store.mesh(code);
+    const auto [mlo, mhi] = m.local_bounds();
+    const double ext = double((mhi - mlo).maxCoeff());
+    RegistrationSettings rs;
+    rs.seed = seed;
+    rs.scale_prior = ext > 0 ? e.nominal_size_m / ext : 1.0;
+    rs.acceptance.tolerance_m = lod_tolerance_m(e.lod);
+    rs.up_axis = Eigen::Vector3d::UnitZ();
+    const int bucket = int(std::lround(2.0 * std::log2(std::max(1e-4, scan_spacing / rs.scale_prior))));
+    auto model = store.model(code, bucket, st.seed);
+    RegistrationResult r = register_template(*model, crop, rs);
+    results[code] = r;
+    return {{r.status, r.reason}, r.quality.rms_m};
+  };
+  const RuleOutcome ro = apply_confidence_rule(cands, st.rule, fit);
+  o.tried = ro.tried;
+  o.reason = ro.reason;
+  const RegistrationResult* chosen = nullptr;
+  if (ro.status == FitStatus::accepted) {
+    o.status = "placed";
+    o.code = ro.code;
+    chosen = &results.at(ro.code);
+  } else {
+    for (const auto& code : ro.tried) {
+      const RegistrationResult& r = results.at(code);
+      if (r.has_pose && (!chosen || r.quality.rms_m < chosen->quality.rms_m)) {
+        chosen = &r;
+        o.code = code;
+      }
+    }
+    o.status = ro.tried.empty() ? "skipped" : "rejected";
+  }
+  for (const auto& c : cands)
+    if (c.code == o.code) o.confidence = c.confidence;
+  o.cls = class_of(lib, o.code);
+  if (chosen && chosen->has_pose) {
+    o.has_pose = true;
+    o.T = chosen->T;
+    o.scale = chosen->scale;
+    o.rms_m = chosen->quality.rms_m;
+    o.coverage = chosen->quality.coverage;
+  }
+  o.lod = o.status == "placed" ? lod_reached(o.rms_m) : 0;
+  return o;
+}
+
+std::string hash_inputs(const BuildingInput& b) {
+  std::string all = sha256_file_hex(b.dir / kBuildingFile) + sha256_file_hex(b.cloud);
+  if (b.detections) all += sha256_file_hex(*b.detections);
+  if (b.truth) all += sha256_file_hex(*b.truth);
+  return sha256_hex(all);
+}
+
+struct Counts {
+  int placed = 0, rejected = 0, skipped = 0;
+};
+Counts count(const std::vector<ComponentOutcome>& comps) {
+  Counts c;
+  for (const auto& o : comps) {
+    if (o.status == "placed") ++c.placed;
+    else if (o.status == "rejected") ++c.rejected;
+    else ++c.skipped;
+  }
+  return c;
+}
+
+}  // namespace
+
+nlohmann::ordered_json run_buildings(const RunInputs& inputs, const RunSettings& st) {
+  const auto t_run = Clock::now();
+  const int threads = st.threads > 0 ? st.threads : granted_cpus();
+  if (Ledger::exists(st.out) && !st.resume)
+    throw UsageError(fmt::format("{} already holds a run ledger ({}); give --resume to continue it, or a new --out",
+                                 st.out.string(), kLedgerFile));
+  const Library lib = open_library(st.library);
+  TemplateStore store(lib);
+  // Config hash: everything that changes results (not the thread count).
+  nlohmann::ordered_json cfg = {{"format", "jishou-run-1"},
+                                {"seed", st.seed},
+                                {"crop_margin_fraction", st.crop_margin_fraction},
+                                {"crop_margin_m", st.crop_margin_m},
+                                {"threshold", st.rule.threshold},
+                                {"top_n", st.rule.top_n},
+                                {"preview", st.preview},
+                                {"library", sha256_file_hex(lib.dir / kCatalogueFile)}};
+  const std::string config_hash = sha256_hex(cfg.dump());
+  Ledger ledger(st.out, true);
+  const long long run_id = ledger.begin_run(st.command, config_hash, threads, st.resume);
+
+  // Plan: every building, what is already finished, global sequence numbers.
+  std::vector<std::unique_ptr<BuildingPlan>> plans;
+  std::vector<nlohmann::ordered_json> finished_summaries;
+  std::size_t seq = 0, components_total = 0;
+  for (const auto& dir : inputs.buildings) {
+    auto p = std::make_unique<BuildingPlan>();
+    p->input = load_building(dir);
+    if (p->input.detections) p->detections = read_detections(*p->input.detections);
+    if (p->input.truth) p->truth = read_truth(*p->input.truth);
+    p->input_hash = hash_inputs(p->input);
+    const auto prev = ledger.building(p->input.id);
+    const bool same = prev && prev->input_hash == p->input_hash && prev->config_hash == config_hash;
+    if (same && (prev->status == "done" || prev->status == "failed") &&
+        fs::exists(st.out / p->input.id / "placements.json")) {
+      nlohmann::ordered_json s = nlohmann::ordered_json::parse(prev->summary.empty() ? "{}" : prev->summary);
+      s["resumed"] = "finished earlier";
+      finished_summaries.push_back(s);
+      continue;
+    }
+    if (same) {
+      for (const auto& c : ledger.components(p->input.id))
+        if (c.index >= 0 && c.index < int(p->detections.size()))
+          p->done[c.index] = outcome_from_json(nlohmann::json::parse(c.result), fmt::format("{} {}", kLedgerFile, p->input.id));
+    }
+    LedgerBuilding lb;
+    lb.id = p->input.id;
+    lb.dir = p->input.dir.string();
+    lb.input_hash = p->input_hash;
+    lb.config_hash = config_hash;
+    lb.components = int(p->detections.size());
+    ledger.plan_building(lb, same);
+    p->seq0 = seq;
+    seq += p->detections.size() + 1;
+    components_total += p->detections.size();
+    plans.push_back(std::move(p));
+  }
+
+  // The graph.
+  std::vector<nlohmann::ordered_json> summaries;
+  RunProgress progress;
+  progress.buildings_total = plans.size();
+  progress.components_total = components_total;
+  std::size_t rows_written = 0, buildings_written = 0;
+  std::vector<ComponentOutcome> current;
+  double component_seconds = 0;
+  bool building_incomplete = false, cancelled = false;
+  tbb::task_group_context ctx;
+  std::atomic<bool> graph_done{false};
+  std::thread watcher([&] {
+    while (!graph_done.load()) {
+      if (st.cancel && st.cancel->load()) {
+        ctx.cancel_group_execution();
+        return;
+      }
+      std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    }
+  });
+  const int comp_limit = st.components_in_flight > 0 ? st.components_in_flight : 2 * threads;
+  tbb::task_arena arena(threads);
+  std::exception_ptr writer_error;
+  arena.execute([&] {
+    flow::graph g(ctx);
+    std::size_t next = 0;
+    flow::input_node<BuildingPlan*> source(g, [&](tbb::flow_control& fc) -> BuildingPlan* {
+      if (next >= plans.size() || (st.cancel && st.cancel->load())) {
+        fc.stop();
+        return nullptr;
+      }
+      return plans[next++].get();
+    });
+    flow::limiter_node<BuildingPlan*> building_limit(g, std::size_t(std::max(1, st.buildings_in_flight)));
+    using LoadNode = flow::multifunction_node<BuildingPlan*, std::tuple<ComponentTask>>;
+    LoadNode load(g, flow::unlimited, [&](BuildingPlan* p, LoadNode::output_ports_type& ports) {
+      auto state = std::make_shared<BuildingState>();
+      state->plan = p;
+      state->start = Clock::now();
+      try {  // also when every component finished earlier: the outputs need the offset and the preview
+        state->cloud = std::make_shared<const Cloud>(read_cloud(p->input.cloud));
+      } catch (const std::exception& e) {
+        state->error = e.what();
+      }
+      for (std::size_t i = 0; i <= p->detections.size(); ++i) {
+        ComponentTask t;
+        t.seq = p->seq0 + i;
+        t.b = state;
+        t.index = i < p->detections.size() ? int(i) : -1;
+        std::get<0>(ports).try_put(t);
+      }
+    });
+    flow::queue_node<ComponentTask> queue(g);
+    flow::limiter_node<ComponentTask> comp_limit_node(g, std::size_t(comp_limit));
+    using ComputeNode = flow::multifunction_node<ComponentTask, std::tuple<ComponentResult, flow::continue_msg>>;
+    ComputeNode compute(g, flow::unlimited, [&](const ComponentTask& t, ComputeNode::output_ports_type& ports) {
+      ComponentResult r;
+      r.seq = t.seq;
+      r.b = t.b;
+      r.index = t.index;
+      const auto t0 = Clock::now();
+      if (t.index >= 0) {
+        const BuildingPlan& p = *t.b->plan;
+        if (auto it = p.done.find(t.index); it != p.done.end()) {
+          r.outcome = it->second;
+          r.from_ledger = true;
+        } else if (st.cancel && st.cancel->load()) {
+          r.cancelled = true;
+        } else {
+          try {
+            tbb::this_task_arena::isolate([&] { r.outcome = register_component(*t.b, t.index, st, lib, store); });
+          } catch (const std::exception& e) {
+            r.outcome = ComponentOutcome{};
+            r.outcome.index = t.index;
+            r.outcome.detection = p.detections[std::size_t(t.index)].id;
+            r.outcome.code = p.detections[std::size_t(t.index)].code;
+            r.outcome.cls = p.detections[std::size_t(t.index)].label;
+            r.outcome.confidence = p.detections[std::size_t(t.index)].confidence;
+            r.outcome.reason = std::string("error: ") + e.what();
+          }
+        }
+      }
+      r.seconds = since(t0);
+      std::get<1>(ports).try_put(flow::continue_msg());
+      std::get<0>(ports).try_put(r);
+    });
+    flow::sequencer_node<ComponentResult> sequencer(g, [](const ComponentResult& r) { return r.seq; });
+    using WriterNode = flow::multifunction_node<ComponentResult, std::tuple<flow::continue_msg>>;
+    WriterNode writer(g, flow::serial, [&](const ComponentResult& r, WriterNode::output_ports_type& ports) {
+      try {
+        const BuildingPlan& p = *r.b->plan;
+        if (r.index >= 0) {
+          if (r.cancelled) {
+            building_incomplete = true;
+            return;
+          }
+          if (!r.from_ledger) {
+            LedgerComponent lc;
+            lc.building = p.input.id;
+            lc.index = r.index;
+            lc.detection = r.outcome.detection;
+            lc.code = r.outcome.code;
+            lc.status = r.outcome.status;
+            lc.reason = r.outcome.reason;
+            lc.result = outcome_to_json(r.outcome).dump();
+            lc.seconds = r.seconds;
+            lc.run_id = run_id;
+            ledger.add_component(lc);
+            component_seconds += r.seconds;
+            maybe_test_crash("component", ++rows_written);
+          }
+          current.push_back(r.outcome);
+          ++progress.components_done;
+          progress.last_building.clear();
+          progress.seconds = since(t_run);
+          if (st.progress) st.progress(progress);
+          return;
+        }
+        // End of a building: its outputs, then the ledger marks it done.
+        if (building_incomplete || (st.cancel && st.cancel->load())) {
+          cancelled = true;
+        } else {
+          const fs::path dir = st.out / p.input.id;
+          const Cloud* cloud = r.b->cloud.get();
+          const Eigen::Vector3d offset = cloud ? Eigen::Vector3d(cloud->origin.array().round().matrix()) : Eigen::Vector3d::Zero();
+          const MeshLookup mesh = [&](const std::string& code) -> const Mesh& { return store.mesh(code); };
+          nlohmann::ordered_json pj;
+          pj["building"] = p.input.id;
+          pj["name"] = p.input.name;
+          pj["roof_type"] = p.input.roof_type;
+          pj["grade"] = p.input.grade;
+          pj["status"] = r.b->error.empty() ? "done" : "failed";
+          if (!r.b->error.empty()) pj["error"] = r.b->error;
+          pj["survey_offset"] = {offset.x(), offset.y(), offset.z()};
+          pj["components"] = nlohmann::json::array();
+          for (const auto& o : current) pj["components"].push_back(outcome_to_json(o));
+          Eigen::Vector3d centre = offset;
+          if (cloud) {
+            const auto [blo, bhi] = cloud->bounds();
+            centre = 0.5 * (blo + bhi);
+          }
+          pj["ridge_check"] = ridge_check(p.input, lib, current, centre);
+          if (p.input.truth) pj["accuracy"] = accuracy_against_truth(p.truth, current, mesh);
+          write_text_atomic(dir / "placements.json", pj.dump(1) + "\n");
+          write_text_atomic(dir / "roof.glb", roof_glb_bytes(p.input.id, current, mesh, offset));
+          if (st.preview && cloud) {
+            const int W = 960, H = 720;
+            write_png_atomic(dir / "preview.png", render_preview(*cloud, current, mesh, W, H), W, H);
+          }
+          maybe_test_crash("outputs", ++buildings_written);
+          const Counts c = count(current);
+          LedgerBuilding lb;
+          lb.id = p.input.id;
+          lb.status = r.b->error.empty() ? "done" : "failed";
+          lb.components = int(current.size());
+          lb.placed = c.placed;
+          lb.rejected = c.rejected;
+          lb.skipped = c.skipped;
+          lb.seconds = since(r.b->start);
+          lb.error = r.b->error;
+          nlohmann::ordered_json s = {{"building", p.input.id}, {"status", lb.status}, {"components", lb.components},
+                                      {"placed", c.placed}, {"rejected", c.rejected}, {"skipped", c.skipped},
+                                      {"ridge_ok", pj["ridge_check"]["ok"]}};
+          if (pj.contains("accuracy")) s["accuracy"] = pj["accuracy"];
+          if (!r.b->error.empty()) s["error"] = r.b->error;
+          lb.summary = s.dump();
+          ledger.finish_building(lb);
+          s["seconds"] = lb.seconds;
+          summaries.push_back(s);
+          ++progress.buildings_done;
+          progress.last_building = p.input.id;
+          progress.seconds = since(t_run);
+          if (st.progress) st.progress(progress);
+        }
+        current.clear();
+        building_incomplete = false;
+        std::get<0>(ports).try_put(flow::continue_msg());
+      } catch (...) {
+        if (!writer_error) writer_error = std::current_exception();
+        ctx.cancel_group_execution();
+      }
+    });
+    flow::make_edge(source, building_limit);
+    flow::make_edge(building_limit, load);
+    flow::make_edge(flow::output_port<0>(load), queue);
+    flow::make_edge(queue, comp_limit_node);
+    flow::make_edge(comp_limit_node, compute);
+    flow::make_edge(flow::output_port<0>(compute), sequencer);
+    flow::make_edge(flow::output_port<1>(compute), comp_limit_node.decrementer());
+    flow::make_edge(sequencer, writer);
+    flow::make_edge(flow::output_port<0>(writer), building_limit.decrementer());
+    source.activate();
+    g.wait_for_all();
+  });
+  graph_done = true;
+  watcher.join();
+  if (st.cancel && st.cancel->load()) cancelled = true;
+  if (progress.buildings_done < plans.size()) cancelled = true;
+  ledger.end_run(run_id, writer_error ? "failed" : cancelled ? "cancelled" : "finished");
+  if (writer_error) std::rethrow_exception(writer_error);
+
+  nlohmann::ordered_json out;
+  out["out"] = st.out.string();
+  out["name"] = inputs.name;
+  out["run_id"] = run_id;
+  out["status"] = cancelled ? "cancelled" : "finished";
+  out["threads"] = threads;
+  const double secs = since(t_run);
+  out["seconds"] = secs;
+  int placed = 0, rejected = 0, skipped = 0, within = 0, truth_n = 0, misplaced = 0, missed = 0, false_pl = 0;
+  bool any_truth = false;
+  std::vector<nlohmann::ordered_json> all = finished_summaries;
+  all.insert(all.end(), summaries.begin(), summaries.end());
+  std::sort(all.begin(), all.end(), [](const auto& a, const auto& b) {
+    return a.value("building", std::string()) < b.value("building", std::string());
+  });
+  for (const auto& s : all) {
+    placed += s.value("placed", 0);
+    rejected += s.value("rejected", 0);
+    skipped += s.value("skipped", 0);
+    if (s.contains("accuracy")) {
+      any_truth = true;
+      const auto& a = s["accuracy"];
+      truth_n += a.value("truth_components", 0);
+      within += a.value("placed_within_lod300", 0);
+      misplaced += a.value("misplaced", 0);
+      missed += a.value("missed", 0);
+      false_pl += a.value("false_placements", 0);
+    }
+  }
+  out["buildings"] = all.size();
+  out["buildings_run"] = summaries.size();
+  out["components"] = placed + rejected + skipped;
+  out["components_computed"] = rows_written;
+  out["placed"] = placed;
+  out["rejected"] = rejected;
+  out["skipped"] = skipped;
+  out["components_per_second"] = secs > 0 ? double(progress.components_done) / secs : 0.0;
+  out["component_seconds_mean"] = rows_written ? component_seconds / double(rows_written) : 0.0;
+  out["template_models"] = store.models();
+  if (any_truth)
+    out["accuracy"] = {{"truth_components", truth_n},
+                       {"placed_within_lod300", within},
+                       {"fraction_within_lod300", truth_n ? double(within) / truth_n : 0.0},
+                       {"misplaced", misplaced},
+                       {"false_placements", false_pl},
+                       {"missed", missed}};
+  out["per_building"] = all;
+  return out;
+}
+
+nlohmann::ordered_json run_status(const fs::path& out) {
+  Ledger ledger(out, false);
+  nlohmann::ordered_json j;
+  j["out"] = out.string();
+  j["runs"] = nlohmann::json::array();
+  for (const auto& r : ledger.runs())
+    j["runs"].push_back({{"id", r.id}, {"status", r.status}, {"started", r.started}, {"finished", r.finished},
+                         {"threads", r.threads}, {"resumed", r.resumed}, {"command", r.command}});
+  int done = 0, pending = 0, failed = 0, comps = 0, placed = 0, rejected = 0, skipped = 0, rows = 0;
+  j["buildings"] = nlohmann::json::array();
+  for (const auto& b : ledger.buildings()) {
+    const auto rows_b = ledger.components(b.id);
+    rows += int(rows_b.size());
+    if (b.status == "done") ++done;
+    else if (b.status == "failed") ++failed;
+    else ++pending;
+    comps += b.components;
+    int p = 0, rj = 0, sk = 0;
+    for (const auto& c : rows_b) {
+      if (c.status == "placed") ++p;
+      else if (c.status == "rejected") ++rj;
+      else ++sk;
+    }
+    placed += p, rejected += rj, skipped += sk;
+    j["buildings"].push_back({{"id", b.id}, {"status", b.status}, {"components", b.components},
+                              {"finished_components", rows_b.size()}, {"placed", p}, {"rejected", rj},
+                              {"skipped", sk}, {"seconds", b.seconds}});
+  }
+  j["summary"] = {{"buildings_done", done}, {"buildings_failed", failed}, {"buildings_pending", pending},
+                  {"components", comps}, {"components_finished", rows}, {"placed", placed},
+                  {"rejected", rejected}, {"skipped", skipped}};
+  return j;
+}
+
+}  // namespace jishou

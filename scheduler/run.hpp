@@ -1,0 +1,61 @@
+// `jishou run`: the oneTBB flow graph over buildings and their components.
+//   input_node (buildings in order) → limiter_node (buildings in flight) → load (cloud, detections)
+//   → queue_node → limiter_node (components in flight) → compute (crop → confidence rule →
+//   template models cached per code and density → register → accept) → sequencer_node (global
+//   order) → serial writer (ledger row per component; per building placements.json, roof.glb,
+//   preview.png, then the building marked done).
+// Node bodies turn exceptions into status rows; a cancel flag (SIGINT/SIGTERM in the CLI) cancels
+// the graph's task_group_context and leaves the ledger consistent for --resume.
+#pragma once
+#include <atomic>
+#include <cstdint>
+#include <filesystem>
+#include <functional>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "engine/acceptance.hpp"
+#include "scheduler/building_input.hpp"
+
+namespace jishou {
+
+struct RunProgress {
+  std::size_t buildings_done = 0, buildings_total = 0;
+  std::size_t components_done = 0, components_total = 0;
+  double seconds = 0;
+  std::string last_building;  // set when a building has just finished
+};
+
+struct RunSettings {
+  std::filesystem::path out;
+  std::optional<std::filesystem::path> library;  // default: the starter library
+  int threads = 0;                 // 0 = granted_cpus()
+  bool resume = false;             // continue the ledger in `out`
+  std::uint64_t seed = 1;
+  double crop_margin_fraction = 0.2;  // crop = region grown by this × its largest extent …
+  double crop_margin_m = 0.05;        // … plus this (m)
+  ConfidenceRuleSettings rule;
+  int buildings_in_flight = 2;     // limiter: buildings loaded at once (memory bound)
+  int components_in_flight = 0;    // limiter: components registering at once; 0 = 2 × threads
+  bool preview = true;             // write preview.png
+  std::string command;             // recorded in the ledger's runs table
+  const std::atomic<bool>* cancel = nullptr;              // set to stop (checked every 50 ms)
+  std::function<void(const RunProgress&)> progress;       // called from the writer (one thread)
+};
+
+// Runs every building of `inputs`; returns the summary (also the CLI's --json). Throws UsageError
+// when `out` already has a ledger and !resume; input errors name the file.
+nlohmann::ordered_json run_buildings(const RunInputs& inputs, const RunSettings& settings);
+
+// Summary of a run folder from its ledger (`jishou status`).
+nlohmann::ordered_json run_status(const std::filesystem::path& out);
+
+// Seconds a fault-injection point waits, or kills the process (tests): JISHOU_TEST_CRASH =
+// "component:N" (after the N-th component row) or "outputs:N" (after the N-th building's files,
+// before the ledger marks it done) ends the process with _Exit(137), as kill -9 would.
+void maybe_test_crash(const char* point, std::size_t count);
+
+}  // namespace jishou

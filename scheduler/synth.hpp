@@ -1,0 +1,57 @@
+// Synthetic surveys (`jishou synth`): a complete roof of one of the nine roof types from
+// parametric ridges and tiled slopes, decorative components from a template library placed by the
+// library's rules, surveyed with Embree (UAV flight + close oblique and ground views: occlusion,
+// 3 mm noise, density falling with range, survey offset), written as a building folder with
+// truth.json and detector-like detections. Deterministic for a seed at any thread count.
+#pragma once
+#include <Eigen/Core>
+#include <cstdint>
+#include <filesystem>
+#include <string>
+
+#include "library/catalogue.hpp"
+
+namespace jishou {
+
+struct SynthSettings {
+  std::string id = "building";     // folder name and building id
+  std::string name;                // building.toml name (default: "<roof type> hall <id>")
+  std::string roof_type = "DG";    // DH DG DP SH SA SP SO SG SF
+  int grade = 7;                   // zou shou behind the immortal on each beast ridge (odd ≤ 9; 10 on DH)
+  std::uint64_t seed = 1;
+  Eigen::Vector3d offset{500000.0, 4400000.0, 50.0};  // survey offset of the site (m)
+  Eigen::Vector2d position = Eigen::Vector2d::Zero();   // building centre on the site (m)
+  bool tile_ends = true;           // round tile ends along the eaves (two per eave side)
+  double point_spacing = 1.0 / 22; // close views: target spacing as a fraction of the component size
+  // Detector simulation (fractions of the true components; false positives per building).
+  double miss_rate = 0.02, low_confidence_rate = 0.12, wrong_class_rate = 0.06;
+  int false_positives = 2;
+};
+
+// The seed's case: the Gate of Supreme Harmony (太和门), DG, seven zou shou and the immortal on
+// each hip ridge, 58 decorative components.
+SynthSettings gate_of_supreme_harmony();
+
+struct SynthReport {
+  std::filesystem::path dir;
+  std::size_t components = 0;   // true components placed (truth.json)
+  std::size_t detections = 0;   // detections written (after misses, with false positives)
+  std::size_t points = 0;       // survey points
+};
+
+// Writes DIR/{building.toml, scan.ply, truth.json, detections.json} (each atomically). UsageError
+// for a bad roof type or grade, or when the library lacks a template a component needs.
+SynthReport synth_building(const Library& lib, const SynthSettings& settings, const std::filesystem::path& dir);
+
+// N buildings of mixed roof types and grades on one site: DIR/complex.toml and DIR/<id>/ each.
+struct ComplexReport {
+  std::filesystem::path manifest;
+  std::vector<SynthReport> buildings;
+};
+ComplexReport synth_complex(const Library& lib, int buildings, std::uint64_t seed, const std::filesystem::path& dir,
+                            const SynthSettings& base = {});
+
+// The default grade of a roof type (DH 9, DG 7, DP 5, SH 7, SA 5, SP 3, SO 3, SG 1, SF 1).
+int default_grade(const std::string& roof_type);
+
+}  // namespace jishou

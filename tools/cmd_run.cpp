@@ -1,0 +1,152 @@
+// `jishou run` (buildings and complexes through the flow graph) and `jishou status` (a run folder).
+#include <fmt/format.h>
+#include <unistd.h>
+
+#include <atomic>
+#include <csignal>
+#include <cstdio>
+#include <iostream>
+
+#include "library/error.hpp"
+#include "library/log.hpp"
+#include "scheduler/run.hpp"
+#include "tools/command_registry.hpp"
+
+namespace jishou::cli {
+namespace {
+
+std::atomic<bool> g_cancel{false};
+std::atomic<int> g_signal{0};
+
+extern "C" void on_signal(int sig) {
+  g_signal = sig;
+  g_cancel = true;
+}
+
+struct RunOptions {
+  std::string input, out, library;
+  int threads = 0, buildings_in_flight = 2, components_in_flight = 0;
+  std::uint64_t seed = 1;
+  bool resume = false, json = false, no_preview = false;
+  double threshold = 0.5;
+  int top_n = 3;
+};
+
+void run(const RunOptions& o, int& exit_code, const std::string& command) {
+  RunSettings st;
+  st.out = o.out;
+  if (!o.library.empty()) st.library = o.library;
+  st.threads = o.threads;
+  st.resume = o.resume;
+  st.seed = o.seed;
+  st.rule.threshold = o.threshold;
+  st.rule.top_n = o.top_n;
+  st.buildings_in_flight = o.buildings_in_flight;
+  st.components_in_flight = o.components_in_flight;
+  st.preview = !o.no_preview;
+  st.command = command;
+  st.cancel = &g_cancel;
+  const bool tty = ::isatty(STDERR_FILENO) != 0;
+  double last_line = -1;
+  st.progress = [&](const RunProgress& p) {
+    const double rate = p.seconds > 0 ? double(p.components_done) / p.seconds : 0;
+    const double eta = rate > 0 ? double(p.components_total - p.components_done) / rate : 0;
+    const std::string line = fmt::format("buildings {}/{}  components {}/{}  {:.1f}/s  ETA {:.0f} s", p.buildings_done,
+                                         p.buildings_total, p.components_done, p.components_total, rate, eta);
+    if (tty) {
+      std::fprintf(stderr, "\r\033[K%s", line.c_str());
+      if (p.buildings_done == p.buildings_total && !p.last_building.empty()) std::fprintf(stderr, "\n");
+      std::fflush(stderr);
+    } else if (!p.last_building.empty() || p.seconds - last_line >= 10) {
+      last_line = p.seconds;
+      log_info("{}{}", line, p.last_building.empty() ? "" : "  (finished " + p.last_building + ")");
+    }
+  };
+  std::signal(SIGINT, on_signal);
+  std::signal(SIGTERM, on_signal);
+  const RunInputs inputs = resolve_run_inputs(o.input);
+  const nlohmann::ordered_json s = run_buildings(inputs, st);
+  std::signal(SIGINT, SIG_DFL);
+  std::signal(SIGTERM, SIG_DFL);
+  if (o.json) {
+    std::cout << s.dump(1) << "\n";
+  } else {
+    std::cout << fmt::format("{}: {} buildings, {} components: {} placed, {} rejected, {} skipped ({:.1f} s, {:.2f} components/s)\n",
+                             s["status"].get<std::string>(), s["buildings"].get<int>(), s["components"].get<int>(),
+                             s["placed"].get<int>(), s["rejected"].get<int>(), s["skipped"].get<int>(),
+                             s["seconds"].get<double>(), s["components_per_second"].get<double>());
+    if (s.contains("accuracy")) {
+      const auto& a = s["accuracy"];
+      std::cout << fmt::format("truth: {} of {} placed within LoD 300 ({:.1f} %), {} misplaced, {} false placements, {} missed\n",
+                               a["placed_within_lod300"].get<int>(), a["truth_components"].get<int>(),
+                               100 * a["fraction_within_lod300"].get<double>(), a["misplaced"].get<int>(),
+                               a["false_placements"].get<int>(), a["missed"].get<int>());
+    }
+  }
+  if (s["status"] == "cancelled") {
+    log_warn("run cancelled{}; continue it with --resume", g_signal ? fmt::format(" by signal {}", g_signal.load()) : "");
+    exit_code = 128 + (g_signal ? g_signal.load() : SIGINT);
+  }
+}
+
+void status(const std::string& dir, bool json) {
+  const nlohmann::ordered_json s = run_status(dir);
+  if (json) {
+    std::cout << s.dump(1) << "\n";
+    return;
+  }
+  for (const auto& r : s["runs"])
+    std::cout << fmt::format("run {:>3}  {:<9}  threads {}{}\n", r["id"].get<long long>(), r["status"].get<std::string>(),
+                             r["threads"].get<int>(), r["resumed"].get<bool>() ? "  (resumed)" : "");
+  for (const auto& b : s["buildings"])
+    std::cout << fmt::format("{:<24} {:<8} {:>3}/{:<3} finished  placed {:>3}  rejected {:>3}  skipped {:>3}\n",
+                             b["id"].get<std::string>(), b["status"].get<std::string>(),
+                             b["finished_components"].get<int>(), b["components"].get<int>(), b["placed"].get<int>(),
+                             b["rejected"].get<int>(), b["skipped"].get<int>());
+  const auto& t = s["summary"];
+  std::cout << fmt::format("buildings: {} done, {} failed, {} pending; components {}/{} finished\n",
+                           t["buildings_done"].get<int>(), t["buildings_failed"].get<int>(),
+                           t["buildings_pending"].get<int>(), t["components_finished"].get<int>(),
+                           t["components"].get<int>());
+}
+
+void setup(CLI::App& app, int& exit_code) {
+  auto o = std::make_shared<RunOptions>();
+  auto* sub = app.add_subcommand("run", "Place every detected component of a building or a complex (flow graph, ledger, resume)");
+  sub->add_option("input", o->input, "A building folder (building.toml) or a complex manifest (TOML)")->required();
+  sub->add_option("--out", o->out, "Output folder: OUT/<building-id>/ and the ledger")->required();
+  sub->add_option("--library", o->library, "Library folder (default: the starter library)");
+  sub->add_option("--threads", o->threads, "Threads (default: the CPUs granted)")->check(CLI::Range(1, 4096));
+  sub->add_flag("--resume", o->resume, "Continue the run in OUT: redo only what is not finished");
+  sub->add_flag("--json", o->json, "Print the summary as JSON on stdout");
+  sub->add_option("--seed", o->seed, "Random seed of the registrations");
+  sub->add_option("--threshold", o->threshold, "Confidence rule: register only the top type at or above this")
+      ->check(CLI::Range(0.0, 1.0));
+  sub->add_option("--top-n", o->top_n, "Confidence rule: types tried below the threshold")->check(CLI::Range(1, 20));
+  sub->add_option("--buildings-in-flight", o->buildings_in_flight, "Buildings loaded at once (memory bound)")
+      ->check(CLI::Range(1, 64));
+  sub->add_option("--components-in-flight", o->components_in_flight, "Components registering at once (default 2 × threads)")
+      ->check(CLI::Range(1, 4096));
+  sub->add_flag("--no-preview", o->no_preview, "Do not render preview.png");
+  sub->footer(example("jishou synth --preset taihemen --out taihemen && jishou run taihemen --out results\n  "
+                      "jishou run site/complex.toml --out results --threads 2 --json"));
+  std::string command = "jishou run";
+  sub->callback([o, &exit_code, sub] {
+    std::string cmd = "jishou run " + o->input + " --out " + o->out + (o->resume ? " --resume" : "");
+    (void)sub;
+    run(*o, exit_code, cmd);
+  });
+
+  auto dir = std::make_shared<std::string>();
+  auto json = std::make_shared<bool>(false);
+  auto* st = app.add_subcommand("status", "Summarise a run folder from its ledger");
+  st->add_option("dir", *dir, "The --out folder of a run")->required();
+  st->add_flag("--json", *json, "Print as JSON");
+  st->footer(example("jishou status results"));
+  st->callback([dir, json] { status(*dir, *json); });
+}
+
+}  // namespace
+}  // namespace jishou::cli
+
+JISHOU_REGISTER_COMMAND(310, jishou::cli::setup);

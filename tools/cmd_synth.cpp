@@ -1,0 +1,85 @@
+// `jishou synth`: synthetic surveyed buildings (one, the Gate of Supreme Harmony preset, or a complex).
+#include <fmt/format.h>
+#include <oneapi/tbb/task_arena.h>
+
+#include <iostream>
+#include <nlohmann/json.hpp>
+
+#include "library/cpus.hpp"
+#include "library/error.hpp"
+#include "library/starter_library.hpp"
+#include "scheduler/synth.hpp"
+#include "tools/command_registry.hpp"
+
+namespace jishou::cli {
+namespace {
+
+struct SynthOptions {
+  std::string out, library, roof_type = "DG", preset, id;
+  int grade = -1, complex = 0, threads = 0, false_positives = 2;
+  std::uint64_t seed = 1;
+  bool no_tile_ends = false, json = false, perfect = false;
+};
+
+nlohmann::json report_json(const SynthReport& r) {
+  return {{"dir", r.dir.string()}, {"components", r.components}, {"detections", r.detections}, {"points", r.points}};
+}
+
+void run(const SynthOptions& o) {
+  const Library lib = open_library(o.library.empty() ? std::nullopt : std::optional<std::filesystem::path>(o.library));
+  SynthSettings s;
+  if (o.preset == "taihemen") s = gate_of_supreme_harmony();
+  else if (!o.preset.empty()) throw UsageError(fmt::format("synth: unknown preset '{}' (known: taihemen)", o.preset));
+  else {
+    s.roof_type = o.roof_type;
+    s.grade = o.grade >= 0 ? o.grade : default_grade(o.roof_type);
+    s.seed = o.seed;
+  }
+  if (!o.id.empty()) s.id = o.id;
+  s.tile_ends = !o.no_tile_ends;
+  s.false_positives = o.false_positives;
+  if (o.perfect) s.miss_rate = s.low_confidence_rate = s.wrong_class_rate = 0;
+  tbb::task_arena arena(o.threads > 0 ? o.threads : granted_cpus());
+  nlohmann::json out;
+  arena.execute([&] {
+    if (o.complex > 0) {
+      const ComplexReport rep = synth_complex(lib, o.complex, o.seed, o.out, s);
+      out["manifest"] = rep.manifest.string();
+      out["buildings"] = nlohmann::json::array();
+      for (const auto& b : rep.buildings) out["buildings"].push_back(report_json(b));
+    } else {
+      out = report_json(synth_building(lib, s, o.out));
+    }
+  });
+  if (o.json) std::cout << out.dump(1) << "\n";
+  else if (o.complex > 0)
+    std::cout << fmt::format("complex of {} buildings: {}\n", out["buildings"].size(), out["manifest"].get<std::string>());
+  else
+    std::cout << fmt::format("{}: {} components, {} detections, {} points\n", o.out, out["components"].get<int>(),
+                             out["detections"].get<int>(), out["points"].get<long>());
+}
+
+void setup(CLI::App& app, int&) {
+  auto o = std::make_shared<SynthOptions>();
+  auto* sub = app.add_subcommand("synth", "Make a synthetic surveyed building (or a complex) with truth and detections");
+  sub->add_option("--out", o->out, "Output folder (the building folder, or the complex folder)")->required();
+  sub->add_option("--roof-type", o->roof_type, "Roof type: DH DG DP SH SA SP SO SG SF");
+  sub->add_option("--grade", o->grade, "Zou shou behind the immortal on each beast ridge (odd, ≤ 9; 10 on DH)");
+  sub->add_option("--preset", o->preset, "A preset building: taihemen (Gate of Supreme Harmony, DG, 7 beasts, 58 components)");
+  sub->add_option("--complex", o->complex, "Make a complex of N buildings of mixed types (DIR/complex.toml)");
+  sub->add_option("--seed", o->seed, "Random seed");
+  sub->add_option("--id", o->id, "Building id (folder name in truth.json; default: building, or the preset's)");
+  sub->add_option("--library", o->library, "Library folder (default: the starter library)");
+  sub->add_option("--false-positives", o->false_positives, "False detections per building")->check(CLI::Range(0, 50));
+  sub->add_flag("--no-tile-ends", o->no_tile_ends, "Leave out the round tile ends along the eaves");
+  sub->add_flag("--perfect-detector", o->perfect, "No misses, low confidences or wrong classes (false positives stay)");
+  sub->add_option("--threads", o->threads, "Threads (default: the CPUs granted)")->check(CLI::Range(1, 4096));
+  sub->add_flag("--json", o->json, "Print what was written as JSON");
+  sub->footer(example("jishou synth --preset taihemen --out taihemen\n  jishou synth --complex 20 --seed 7 --out site"));
+  sub->callback([o] { run(*o); });
+}
+
+}  // namespace
+}  // namespace jishou::cli
+
+JISHOU_REGISTER_COMMAND(300, jishou::cli::setup);

@@ -435,6 +435,8 @@ nlohmann::ordered_json run_buildings(const RunInputs& inputs, const RunSettings&
         } else {
           try {
             tbb::this_task_arena::isolate([&] { r.outcome = register_component(*t.b, t.index, st, lib, store); });
+            // A cancelled context may have cut the registration's parallel loops short: discard.
+            if (ctx.is_group_execution_cancelled() || (st.cancel && st.cancel->load())) r.cancelled = true;
           } catch (const std::exception& e) {
             r.outcome = ComponentOutcome{};
             r.outcome.index = t.index;
@@ -507,12 +509,18 @@ nlohmann::ordered_json run_buildings(const RunInputs& inputs, const RunSettings&
           }
           pj["ridge_check"] = ridge_check(p.input, lib, current, centre);
           if (p.input.truth) pj["accuracy"] = accuracy_against_truth(p.truth, current, mesh);
+          const int W = 960, H = 720;
+          std::vector<unsigned char> image;
+          if (st.preview && cloud) image = render_preview(*cloud, current, mesh, W, H);
+          // The rendering's parallel loops run in the graph's context: when it was cancelled meanwhile
+          // the image may be cut short, so nothing of this building is written (resume redoes it).
+          if (ctx.is_group_execution_cancelled()) {
+            cancelled = true;
+            return;
+          }
           write_text_atomic(dir / "placements.json", pj.dump(1) + "\n");
           write_text_atomic(dir / "roof.glb", roof_glb_bytes(p.input.id, current, mesh, offset));
-          if (st.preview && cloud) {
-            const int W = 960, H = 720;
-            write_png_atomic(dir / "preview.png", render_preview(*cloud, current, mesh, W, H), W, H);
-          }
+          if (!image.empty()) write_png_atomic(dir / "preview.png", image, W, H);
           maybe_test_crash("outputs", ++buildings_written);
           const Counts c = count(current);
           LedgerBuilding lb;

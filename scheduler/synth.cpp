@@ -525,8 +525,10 @@ SynthReport synth_building(const Library& lib, const SynthSettings& st, const fs
     const double spacing = std::clamp(size * st.point_spacing, 0.006, 0.04);
     const double radius = 0.6 * size + 0.15;
     const double az0 = yaw_of(outward);
-    const double azs[3] = {az0 - 1.0, az0 + 1.0, eave ? az0 : az0 + kPi};
-    const double els[3] = {eave ? 0.25 : 0.75, eave ? -0.2 : 0.7, eave ? 0.05 : 0.9};
+    // Ridge components: flight lines on both sides of the ridge, looking across it (a view along
+    // the ridge would see mostly the neighbours); eave components: passes outside the eave.
+    const double azs[3] = {eave ? az0 - 1.0 : az0 + kPi / 2, eave ? az0 + 1.0 : az0 - kPi / 2, eave ? az0 : az0 + kPi / 2 + 0.6};
+    const double els[3] = {eave ? 0.25 : 0.6, eave ? -0.2 : 0.6, eave ? 0.05 : 1.1};
     for (int k = 0; k < 3; ++k) {
       const double dist = 4.0 + 3.0 * rng.uniform();
       const Vector3d vd(std::cos(els[k]) * std::cos(azs[k]), std::cos(els[k]) * std::sin(azs[k]), std::sin(els[k]));

@@ -1,0 +1,451 @@
+// Whole buildings: synth → run → outputs against truth; the ledger; resume after kills at several
+// points; cancellation; determinism across thread counts; the GLB read back with tinygltf; inputs.
+#include <gtest/gtest.h>
+#include <signal.h>
+#include <spawn.h>
+#include <sys/wait.h>
+#include <tiny_gltf.h>
+#include <unistd.h>
+
+#include <OpenImageIO/imageio.h>
+#include <chrono>
+#include <fcntl.h>
+#include <map>
+#include <set>
+#include <cstdlib>
+#include <fstream>
+#include <memory>
+#include <nlohmann/json.hpp>
+#include <thread>
+
+#include "library/atomic_file.hpp"
+#include "library/error.hpp"
+#include "scheduler/building_input.hpp"
+#include "scheduler/ledger.hpp"
+#include "tests/test_support.hpp"
+
+extern char** environ;
+
+namespace jishou {
+namespace {
+namespace fs = std::filesystem;
+using test::run_cli;
+using test::TempDir;
+
+// One small synthetic building (flush gable roof, grade 1, no tile ends: 14 components and one
+// false detection), its uninterrupted reference run, shared by the tests below.
+class Buildings : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    dir_ = std::make_unique<TempDir>();
+    const auto s = run_cli("synth --roof-type SF --grade 1 --seed 11 --no-tile-ends --false-positives 1 --id hall --out '" +
+                           (building()).string() + "' --json");
+    ASSERT_EQ(s.exit_code, 0) << s.err;
+    const auto r = run_cli("run '" + building().string() + "' --out '" + reference().string() + "' --threads 2 --json");
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    summary_ = nlohmann::json::parse(r.out);
+  }
+  static void TearDownTestSuite() { dir_.reset(); }
+  static fs::path building() { return dir_->path() / "hall"; }
+  static fs::path reference() { return dir_->path() / "ref"; }
+  static std::string out_file(const fs::path& out, const std::string& name) { return read_file(out / "hall" / name); }
+  // The deterministic outputs of a run folder equal the reference's, byte for byte.
+  static void expect_same_outputs(const fs::path& out) {
+    for (const char* f : {"placements.json", "roof.glb", "preview.png"})
+      EXPECT_TRUE(out_file(out, f) == out_file(reference(), f)) << f << " differs from the uninterrupted run";
+  }
+  static std::unique_ptr<TempDir> dir_;
+  static nlohmann::json summary_;
+};
+std::unique_ptr<TempDir> Buildings::dir_;
+nlohmann::json Buildings::summary_;
+
+TEST_F(Buildings, EndToEndAgainstTruth) {
+  const auto truth = nlohmann::json::parse(read_file(building() / "truth.json"));
+  const auto det = nlohmann::json::parse(read_file(building() / "detections.json"));
+  // SF grade 1: 2 wen shou + 4 gable ridges × (immortal + 1 beast + chui shou).
+  ASSERT_EQ(truth["components"].size(), 14u);
+  const auto p = nlohmann::json::parse(out_file(reference(), "placements.json"));
+  ASSERT_EQ(p["components"].size(), det["detections"].size());  // every detection has a row
+  int placed = 0;
+  for (std::size_t i = 0; i < p["components"].size(); ++i) {
+    const auto& c = p["components"][i];
+    EXPECT_EQ(c["index"], int(i));
+    EXPECT_EQ(c["detection"], det["detections"][i]["id"]);
+    const std::string st = c["status"];
+    EXPECT_TRUE(st == "placed" || st == "rejected" || st == "skipped") << st;
+    EXPECT_FALSE(c["reason"].get<std::string>().empty());
+    if (st == "placed") {
+      ++placed;
+      EXPECT_LE(c["rms_m"].get<double>(), 0.02);  // accepted at the LoD 300 tolerance
+      EXPECT_GE(c["lod"].get<int>(), 300);
+      // T in full survey coordinates: the offset (+500000, +4400000, +50) is in it.
+      EXPECT_NEAR(c["T"][0][3].get<double>(), 500000, 100);
+      EXPECT_NEAR(c["T"][1][3].get<double>(), 4400000, 100);
+    } else {
+      EXPECT_EQ(c["lod"], 0);
+    }
+  }
+  const auto& a = p["accuracy"];
+  EXPECT_EQ(a["truth_components"], 14);
+  // Measured 8 of 14 within 2 cm on this building with the engine of this commit (the zou shou
+  // fit ~4 cm high at ~0.85 scale; see the report). The bound leaves one component of slack and
+  // still fails when the chain breaks; wen shou and chui shou are placed within 1 cm.
+  EXPECT_GE(a["placed_within_lod300"].get<int>(), 7) << a.dump();
+  EXPECT_EQ(a["false_placements"], 0) << "something placed where no component is";
+  EXPECT_EQ(summary_["accuracy"]["placed_within_lod300"], a["placed_within_lod300"]);
+  EXPECT_EQ(summary_["placed"], placed);
+  EXPECT_EQ(summary_["status"], "finished");
+  // Ridge check: four gable ridges, each immortal + dragon; count rule against grade 1.
+  const auto& rc = p["ridge_check"];
+  EXPECT_EQ(rc["grade"], 1);
+  for (const auto& r : rc["ridges"]) {
+    EXPECT_LE(r["beasts"].size(), 2u);
+  }
+}
+
+TEST_F(Buildings, LedgerContents) {
+  Ledger ledger(reference(), false);
+  const auto runs = ledger.runs();
+  ASSERT_EQ(runs.size(), 1u);
+  EXPECT_EQ(runs[0].status, "finished");
+  EXPECT_EQ(runs[0].threads, 2);
+  EXPECT_GT(runs[0].finished, runs[0].started);
+  EXPECT_EQ(runs[0].config_hash.size(), 64u);
+  const auto b = ledger.building("hall");
+  ASSERT_TRUE(b);
+  EXPECT_EQ(b->status, "done");
+  EXPECT_EQ(b->input_hash.size(), 64u);
+  EXPECT_EQ(b->config_hash, runs[0].config_hash);
+  const auto comps = ledger.components("hall");
+  const auto p = nlohmann::json::parse(out_file(reference(), "placements.json"));
+  ASSERT_EQ(comps.size(), p["components"].size());
+  EXPECT_EQ(b->components, int(comps.size()));
+  EXPECT_EQ(b->placed + b->rejected + b->skipped, int(comps.size()));
+  for (const auto& c : comps) {
+    EXPECT_EQ(c.run_id, runs[0].id);
+    EXPECT_EQ(nlohmann::json::parse(c.result)["status"], c.status);
+    EXPECT_EQ(p["components"][std::size_t(c.index)]["status"], c.status);
+    EXPECT_GE(c.seconds, 0.0);
+  }
+  // SQLite in WAL mode.
+  EXPECT_TRUE(fs::exists(reference() / "ledger.sqlite"));
+  const auto st = run_cli("status '" + reference().string() + "' --json");
+  ASSERT_EQ(st.exit_code, 0) << st.err;
+  const auto sj = nlohmann::json::parse(st.out);
+  EXPECT_EQ(sj["summary"]["buildings_done"], 1);
+  EXPECT_EQ(sj["summary"]["components_finished"], int(comps.size()));
+}
+
+TEST_F(Buildings, GlbReadBackWithTinygltf) {
+  tinygltf::Model model;
+  tinygltf::TinyGLTF loader;
+  std::string err, warn;
+  const std::string bytes = out_file(reference(), "roof.glb");
+  ASSERT_TRUE(loader.LoadBinaryFromMemory(&model, &err, &warn, reinterpret_cast<const unsigned char*>(bytes.data()),
+                                          unsigned(bytes.size())))
+      << err;
+  const auto p = nlohmann::json::parse(out_file(reference(), "placements.json"));
+  std::set<std::string> codes;
+  int placed = 0;
+  for (const auto& c : p["components"])
+    if (c["status"] == "placed") ++placed, codes.insert(c["code"].get<std::string>());
+  ASSERT_EQ(model.meshes.size(), codes.size());  // each template once
+  ASSERT_EQ(model.nodes.size(), std::size_t(placed) + 1);
+  const auto& root = model.nodes[0];
+  ASSERT_EQ(root.translation.size(), 3u);
+  const auto off = p["survey_offset"];
+  for (int k = 0; k < 3; ++k) EXPECT_EQ(root.translation[std::size_t(k)], off[std::size_t(k)].get<double>());
+  EXPECT_TRUE(root.extras.Has("survey_offset"));
+  EXPECT_EQ(root.children.size(), std::size_t(placed));
+  // Each node's matrix + the root translation gives back placements.json's T (float JSON → 1e-6 m).
+  std::size_t child = 0;
+  for (const auto& c : p["components"]) {
+    if (c["status"] != "placed") continue;
+    const auto& n = model.nodes[std::size_t(root.children[child++])];
+    ASSERT_EQ(n.matrix.size(), 16u);
+    EXPECT_EQ(model.meshes[std::size_t(n.mesh)].name, c["code"].get<std::string>());
+    for (int r = 0; r < 3; ++r) {
+      for (int k = 0; k < 3; ++k) EXPECT_NEAR(n.matrix[std::size_t(4 * k + r)], c["T"][r][k].get<double>(), 1e-12);
+      EXPECT_NEAR(n.matrix[std::size_t(12 + r)] + root.translation[std::size_t(r)], c["T"][r][3].get<double>(), 1e-6);
+    }
+  }
+  for (const auto& m : model.meshes) {
+    const auto& prim = m.primitives.at(0);
+    const auto& pos = model.accessors[std::size_t(prim.attributes.at("POSITION"))];
+    EXPECT_GT(pos.count, 10u);
+    EXPECT_EQ(model.accessors[std::size_t(prim.indices)].count % 3, 0u);
+  }
+}
+
+TEST_F(Buildings, PreviewIsAPng) {
+  auto in = OIIO::ImageInput::open((reference() / "hall" / "preview.png").string());
+  ASSERT_TRUE(in);
+  EXPECT_EQ(in->spec().width, 960);
+  EXPECT_EQ(in->spec().height, 720);
+  EXPECT_EQ(in->spec().nchannels, 3);
+  std::vector<unsigned char> px(960 * 720 * 3);
+  ASSERT_TRUE(in->read_image(0, 0, 0, 3, OIIO::TypeDesc::UINT8, px.data()));
+  std::size_t green = 0, grey = 0;
+  for (std::size_t i = 0; i < px.size(); i += 3) {
+    if (px[i + 1] > px[i] + 40 && px[i + 1] > px[i + 2] + 40) ++green;  // placed templates
+    if (px[i] == px[i + 1] && px[i] == px[i + 2] && px[i] < 250) ++grey;  // scan points
+  }
+  EXPECT_GT(green, 200u);
+  EXPECT_GT(grey, 10000u);
+}
+
+TEST_F(Buildings, DeterministicAcrossThreadCounts) {
+  TempDir out;
+  const auto r = run_cli("run '" + building().string() + "' --out '" + (out / "t1").string() + "' --threads 1");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  expect_same_outputs(out / "t1");
+}
+
+TEST_F(Buildings, ResumeAfterKillsAtSeveralPoints) {
+  for (const char* point : {"component:1", "component:7", "outputs:1"}) {
+    SCOPED_TRACE(point);
+    TempDir out;
+    ::setenv("JISHOU_TEST_CRASH", point, 1);
+    const auto killed = run_cli("run '" + building().string() + "' --out '" + (out / "o").string() + "' --threads 2");
+    ::unsetenv("JISHOU_TEST_CRASH");
+    ASSERT_EQ(killed.exit_code, 137) << killed.err;
+    {
+      Ledger l(out / "o", false);
+      EXPECT_EQ(l.runs().back().status, "running");  // died without closing its run
+      EXPECT_EQ(l.building("hall")->status, "pending");
+    }
+    const auto again = run_cli("run '" + building().string() + "' --out '" + (out / "o").string() + "'");
+    EXPECT_EQ(again.exit_code, 2) << "an existing ledger needs --resume";
+    const auto resumed = run_cli("run '" + building().string() + "' --out '" + (out / "o").string() + "' --resume --json");
+    ASSERT_EQ(resumed.exit_code, 0) << resumed.err;
+    const auto s = nlohmann::json::parse(resumed.out);
+    const int total = summary_["components"];
+    const int expected_redo = std::string(point) == "component:1" ? total - 1 : std::string(point) == "component:7" ? total - 7 : 0;
+    EXPECT_EQ(s["components_computed"], expected_redo);  // only what was not finished
+    expect_same_outputs(out / "o");
+    Ledger l(out / "o", false);
+    EXPECT_EQ(l.building("hall")->status, "done");
+    EXPECT_EQ(l.runs().back().status, "finished");
+    // A second resume has nothing left to do.
+    const auto third = run_cli("run '" + building().string() + "' --out '" + (out / "o").string() + "' --resume --json");
+    ASSERT_EQ(third.exit_code, 0);
+    EXPECT_EQ(nlohmann::json::parse(third.out)["buildings_run"], 0);
+  }
+}
+
+// Starts the CLI in the background; returns its pid.
+pid_t spawn_cli(const std::vector<std::string>& args) {
+  std::vector<std::string> all = {JISHOU_CLI};
+  all.insert(all.end(), args.begin(), args.end());
+  std::vector<char*> argv;
+  for (auto& a : all) argv.push_back(a.data());
+  argv.push_back(nullptr);
+  posix_spawn_file_actions_t fa;
+  posix_spawn_file_actions_init(&fa);
+  posix_spawn_file_actions_addopen(&fa, 1, "/dev/null", O_WRONLY, 0);
+  posix_spawn_file_actions_addopen(&fa, 2, "/dev/null", O_WRONLY, 0);
+  pid_t pid = 0;
+  EXPECT_EQ(posix_spawn(&pid, argv[0], &fa, nullptr, argv.data(), environ), 0);
+  posix_spawn_file_actions_destroy(&fa);
+  return pid;
+}
+
+// Waits until the run's ledger holds at least `rows` component rows (or 60 s).
+void wait_for_rows(const fs::path& out, std::size_t rows) {
+  const auto t0 = std::chrono::steady_clock::now();
+  while (std::chrono::steady_clock::now() - t0 < std::chrono::seconds(60)) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    try {
+      if (Ledger::exists(out) && Ledger(out, false).components("hall").size() >= rows) return;
+    } catch (const Error&) {
+    }
+  }
+}
+
+TEST_F(Buildings, SigkillAndSigintMidRunThenResume) {
+  for (int sig : {SIGKILL, SIGINT}) {
+    SCOPED_TRACE(sig);
+    TempDir out;
+    const fs::path o = out / "o";
+    const pid_t pid = spawn_cli({"run", building().string(), "--out", o.string(), "--threads", "2"});
+    wait_for_rows(o, 3);
+    ASSERT_EQ(::kill(pid, sig), 0);
+    int status = 0;
+    ASSERT_EQ(::waitpid(pid, &status, 0), pid);
+    if (sig == SIGKILL) {
+      EXPECT_TRUE(WIFSIGNALED(status));
+    } else {
+      // Clean cancellation: exit 130, the run marked cancelled, every row whole.
+      ASSERT_TRUE(WIFEXITED(status));
+      EXPECT_EQ(WEXITSTATUS(status), 130);
+      Ledger l(o, false);
+      EXPECT_EQ(l.runs().back().status, "cancelled");
+      for (const auto& c : l.components("hall")) EXPECT_EQ(nlohmann::json::parse(c.result)["status"], c.status);
+    }
+    const auto resumed = run_cli("run '" + building().string() + "' --out '" + o.string() + "' --resume");
+    ASSERT_EQ(resumed.exit_code, 0) << resumed.err;
+    expect_same_outputs(o);
+  }
+}
+
+TEST_F(Buildings, ChangedInputIsRedone) {
+  TempDir t;
+  fs::copy(building(), t / "hall", fs::copy_options::recursive);
+  const auto r1 = run_cli("run '" + (t / "hall").string() + "' --out '" + (t / "o").string() + "' --no-preview --json");
+  ASSERT_EQ(r1.exit_code, 0) << r1.err;
+  // Edit the detections (drop the last one): the building's input hash changes, it is redone.
+  auto det = nlohmann::json::parse(read_file(t / "hall" / "detections.json"));
+  det["detections"].erase(det["detections"].size() - 1);
+  write_text_atomic(t / "hall" / "detections.json", det.dump());
+  const auto r2 = run_cli("run '" + (t / "hall").string() + "' --out '" + (t / "o").string() + "' --no-preview --resume --json");
+  ASSERT_EQ(r2.exit_code, 0) << r2.err;
+  const auto s = nlohmann::json::parse(r2.out);
+  EXPECT_EQ(s["buildings_run"], 1);
+  EXPECT_EQ(s["components"], int(det["detections"].size()));
+  EXPECT_EQ(s["components_computed"], int(det["detections"].size()));
+}
+
+// ---- inputs ------------------------------------------------------------------------------------
+
+void write(const fs::path& p, const std::string& s) { test::write_bytes(p, s); }
+
+template <typename E, typename F>
+void expect_error(F f, const std::string& needle1, const std::string& needle2 = "") {
+  try {
+    f();
+    ADD_FAILURE() << "no exception";
+  } catch (const E& e) {
+    EXPECT_NE(std::string(e.what()).find(needle1), std::string::npos) << e.what();
+    if (!needle2.empty()) {
+      EXPECT_NE(std::string(e.what()).find(needle2), std::string::npos) << e.what();
+    }
+  }
+}
+
+TEST(BuildingInputs, BuildingTomlErrorsNameTheKeyOrFile) {
+  TempDir t;
+  const fs::path b = t / "b";
+  fs::create_directories(b);
+  write(b / "scan.xyz", "0 0 0\n1 1 1\n");
+  const std::string ok = "name = \"x\"\nroof_type = \"SH\"\ngrade = 3\ncloud = \"scan.xyz\"\n";
+  write(b / "building.toml", ok);
+  const BuildingInput in = load_building(b);
+  EXPECT_EQ(in.id, "b");
+  EXPECT_EQ(in.grade, 3);
+  EXPECT_FALSE(in.detections);
+  write(b / "building.toml", ok + "colour = \"red\"\n");
+  expect_error<DataError>([&] { load_building(b); }, "building.toml", "unknown key 'colour'");
+  write(b / "building.toml", "name = \"x\"\nroof_type = \"XX\"\ngrade = 3\ncloud = \"scan.xyz\"\n");
+  expect_error<DataError>([&] { load_building(b); }, "building.toml", "roof_type");
+  write(b / "building.toml", "name = \"x\"\nroof_type = \"SH\"\ngrade = \"3\"\ncloud = \"scan.xyz\"\n");
+  expect_error<DataError>([&] { load_building(b); }, "building.toml", "grade");
+  write(b / "building.toml", "name = \"x\"\nroof_type = \"SH\"\ngrade = 3\n");
+  expect_error<DataError>([&] { load_building(b); }, "building.toml", "missing key 'cloud'");
+  write(b / "building.toml", ok + "detections = \"nope.json\"\n");
+  expect_error<MissingInput>([&] { load_building(b); }, "nope.json");
+  write(b / "building.toml", "name = \"x\"\nroof_type = \"SH\"\ngrade = 3\ncloud = \"scan.xyz\"\n[[oops\n");
+  expect_error<DataError>([&] { load_building(b); }, "building.toml", "line");
+  expect_error<MissingInput>([&] { load_building(t / "absent"); }, "absent");
+}
+
+TEST(BuildingInputs, DetectionErrorsNameTheEntry) {
+  TempDir t;
+  const fs::path f = t / "d.json";
+  write(f, R"({"detections":[{"code":"DGRDEZS01","confidence":0.9,"box":{"min":[0,0,0],"max":[1,1,1]}},
+               {"class":"long","confidence":0.4,"sphere":{"centre":[1,2,3],"radius":0.3},
+                "alternatives":[{"class":"feng","confidence":0.3}]}]})");
+  const auto d = read_detections(f);
+  ASSERT_EQ(d.size(), 2u);
+  EXPECT_EQ(d[0].id, "d0");
+  EXPECT_EQ(d[1].label, "long");
+  EXPECT_FALSE(d[1].region.is_box);
+  EXPECT_EQ(d[1].alternatives.size(), 1u);
+  const auto [lo, hi] = d[1].region.bounds(0.1);
+  EXPECT_DOUBLE_EQ(hi.x() - lo.x(), 0.8);
+  struct Bad {
+    const char* json;
+    const char* needle;
+  };
+  const Bad bad[] = {
+      {R"({"detections":[{"code":"DGRDEZS01","confidence":0.9,"image_box":[1,2,3,4]}]})", "image boxes"},
+      {R"({"detections":[{"code":"DGRDEZS01","confidence":1.5,"box":{"min":[0,0,0],"max":[1,1,1]}}]})", "confidence"},
+      {R"({"detections":[{"code":"XXRDEZS01","confidence":0.5,"box":{"min":[0,0,0],"max":[1,1,1]}}]})", "detection 0"},
+      {R"({"detections":[{"class":"unicorn","confidence":0.5,"box":{"min":[0,0,0],"max":[1,1,1]}}]})", "unicorn"},
+      {R"({"detections":[{"code":"DGRDEZS01","confidence":0.5,"box":{"min":[0,0,0],"max":[1,1]}}]})", "box max"},
+      {R"({"detections":[{"code":"DGRDEZS01","confidence":0.5,"box":{"min":[2,0,0],"max":[1,1,1]}}]})", "min exceeds"},
+      {R"({"detections":[{"code":"DGRDEZS01","confidence":0.5}]})", "region"},
+      {R"({"detections":[{"code":"DGRDEZS01","confidence":0.5,"sphere":{"centre":[0,0,0],"radius":-1}}]})", "radius"},
+      {R"({"detections":[{"code":"DGRDEZS01","confidence":0.5,"box":{"min":[0,0,0],"max":[1,1,1]},"colour":1}]})", "colour"},
+      {R"({"detections":[)", "not valid JSON"},
+      {R"({"boxes":[]})", "detections"},
+  };
+  for (const auto& b : bad) {
+    write(f, b.json);
+    expect_error<DataError>([&] { read_detections(f); }, "d.json", b.needle);
+  }
+}
+
+TEST(BuildingInputs, ComplexManifestPathsAndGlobs) {
+  TempDir t;
+  for (const char* n : {"a1", "a2", "b1"}) {
+    fs::create_directories(t / n);
+    write(t / n / "scan.xyz", "0 0 0\n");
+    write(t / n / "building.toml", "name = \"x\"\nroof_type = \"SH\"\ngrade = 1\ncloud = \"scan.xyz\"\n");
+  }
+  write(t / "c.toml", "name = \"site\"\nbuildings = [\"b1\", \"a*\"]\n");
+  const RunInputs in = resolve_run_inputs(t / "c.toml");
+  ASSERT_EQ(in.buildings.size(), 3u);
+  EXPECT_EQ(in.buildings[0].filename(), "b1");
+  EXPECT_EQ(in.buildings[1].filename(), "a1");
+  EXPECT_EQ(in.buildings[2].filename(), "a2");
+  write(t / "c.toml", "name = \"site\"\nbuildings = [\"z*\"]\n");
+  expect_error<DataError>([&] { resolve_run_inputs(t / "c.toml"); }, "c.toml", "z*");
+  write(t / "c.toml", "name = \"site\"\nbuildings = [\"missing\"]\n");
+  expect_error<MissingInput>([&] { resolve_run_inputs(t / "c.toml"); }, "missing");
+  write(t / "c.toml", "name = \"site\"\nbuildings = [\"a1\", \"a1\"]\n");
+  expect_error<DataError>([&] { resolve_run_inputs(t / "c.toml"); }, "c.toml", "a1");
+  write(t / "c.toml", "name = \"site\"\nbuildings = [\"a1\"]\nextra = 1\n");
+  expect_error<DataError>([&] { resolve_run_inputs(t / "c.toml"); }, "c.toml", "extra");
+  EXPECT_EQ(resolve_run_inputs(t / "a1").buildings.size(), 1u);
+}
+
+TEST(BuildingInputs, BadCloudBecomesStatusRowsNotACrash) {
+  TempDir t;
+  const fs::path b = t / "bad";
+  fs::create_directories(b);
+  write(b / "scan.ply", "ply\nformat binary_little_endian 1.0\nelement vertex 1000\nproperty float x\nend_header\n");
+  write(b / "building.toml", "name = \"x\"\nroof_type = \"SH\"\ngrade = 1\ncloud = \"scan.ply\"\ndetections = \"d.json\"\n");
+  write(b / "d.json", R"({"detections":[{"code":"SHRDECS01","confidence":0.9,"box":{"min":[0,0,0],"max":[1,1,1]}}]})");
+  const auto r = run_cli("run '" + b.string() + "' --out '" + (t / "o").string() + "' --json");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const auto p = nlohmann::json::parse(read_file(t / "o" / "bad" / "placements.json"));
+  EXPECT_EQ(p["status"], "failed");
+  EXPECT_NE(p["error"].get<std::string>().find("scan.ply"), std::string::npos);
+  ASSERT_EQ(p["components"].size(), 1u);
+  EXPECT_EQ(p["components"][0]["status"], "skipped");
+  EXPECT_NE(p["components"][0]["reason"].get<std::string>().find("building not loaded"), std::string::npos);
+}
+
+TEST(Synth, PresetHas58ComponentsAndRules) {
+  TempDir t;
+  const auto r = run_cli("synth --preset taihemen --out '" + (t / "g").string() + "' --json");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const auto truth = nlohmann::json::parse(read_file(t / "g" / "truth.json"));
+  ASSERT_EQ(truth["components"].size(), 58u);
+  std::map<std::string, int> by_class;
+  for (const auto& c : truth["components"]) ++by_class[c["class"].get<std::string>()];
+  EXPECT_EQ(by_class["wenshou"], 2);
+  EXPECT_EQ(by_class["xianren"], 4);  // the immortal on each of the four beast ridges
+  EXPECT_EQ(by_class["xiayu"], 4);    // the seventh beast, the last of a seven-beast row
+  EXPECT_EQ(by_class["xiezhi"], 0);   // the eighth is not there
+  EXPECT_EQ(by_class["chuishou"], 8);
+  EXPECT_EQ(by_class["taoshou"], 8);  // both eaves
+  const auto bt = load_building(t / "g");
+  EXPECT_EQ(bt.roof_type, "DG");
+  EXPECT_EQ(bt.grade, 7);
+  EXPECT_EQ(run_cli("synth --roof-type SH --grade 4 --out '" + (t / "x").string() + "'").exit_code, 2);
+}
+
+}  // namespace
+}  // namespace jishou

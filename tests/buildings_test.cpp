@@ -236,7 +236,7 @@ TEST_F(Buildings, ResumeAfterKillsAtSeveralPoints) {
 
 // Starts the CLI in the background; returns its pid.
 pid_t spawn_cli(const std::vector<std::string>& args) {
-  std::vector<std::string> all = {JISHOU_CLI};
+  std::vector<std::string> all = {jishou::test::cli_path()};
   all.insert(all.end(), args.begin(), args.end());
   std::vector<char*> argv;
   for (auto& a : all) argv.push_back(a.data());

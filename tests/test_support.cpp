@@ -32,6 +32,8 @@ std::optional<fs::path> shared_dir() {
   return std::nullopt;
 }
 
+const char* cli_path() { return JISHOU_CLI; }
+
 CliResult run_cli(const std::string& args) {
   TempDir tmp;
   const std::string cmd = std::string("'") + JISHOU_CLI + "' " + args + " >'" + (tmp / "out").string() +

@@ -28,6 +28,8 @@ struct CliResult {
   std::string out;  // stdout
   std::string err;  // stderr
 };
+// Path of the built `jishou` binary.
+const char* cli_path();
 // Runs the built `jishou` binary with `args` (a shell-quoted string).
 CliResult run_cli(const std::string& args);
 

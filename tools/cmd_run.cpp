@@ -128,7 +128,7 @@ void setup(CLI::App& app, int& exit_code) {
   sub->add_option("--components-in-flight", o->components_in_flight, "Components registering at once (default 2 × threads)")
       ->check(CLI::Range(1, 4096));
   sub->add_flag("--no-preview", o->no_preview, "Do not render preview.png");
-  sub->footer(example("jishou synth --preset taihemen --out taihemen && jishou run taihemen --out results\n  "
+  sub->footer(example("jishou run taihemen --out results   (after: jishou synth --preset taihemen --out taihemen)\n  "
                       "jishou run site/complex.toml --out results --threads 2 --json"));
   std::string command = "jishou run";
   sub->callback([o, &exit_code, sub] {

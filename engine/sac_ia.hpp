@@ -21,7 +21,7 @@ class PoseScorer;
 struct SacIaSettings {
   std::uint64_t seed = 1;          // the random stream (printed in reports)
   int min_hypotheses = 1000;       // never stop before this many
-  int max_hypotheses = 200000;     // iteration cap (drawn; most are prerejected cheaply)
+  int max_hypotheses = 100000;     // iteration cap (drawn; most are prerejected cheaply)
   int batch = 512;                 // hypotheses evaluated in parallel between stop checks
   double confidence = 0.999;       // early stop when P(missed an all-inlier sample) < 1 − confidence
   double min_sample_distance = 0.05;  // m: scan samples of one hypothesis at least this far apart

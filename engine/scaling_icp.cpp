@@ -12,15 +12,6 @@
 
 namespace jishou {
 
-namespace {
-Eigen::Matrix3d best_rotation(const Eigen::Matrix3d& M) {
-  Eigen::JacobiSVD<Eigen::Matrix3d> svd(M, Eigen::ComputeFullU | Eigen::ComputeFullV);
-  Eigen::Vector3d d = Eigen::Vector3d::Ones();
-  if (svd.matrixU().determinant() * svd.matrixV().determinant() < 0) d(2) = -1;
-  return svd.matrixU() * d.asDiagonal() * svd.matrixV().transpose();
-}
-}  // namespace
-
 Similarity solve_scaled_pairs(std::span<const Eigen::Vector3d> p, std::span<const Eigen::Vector3d> q,
                               std::span<const double> w, const Similarity& init,
                               const ScalingIcpSettings& settings) {
@@ -51,7 +42,7 @@ Similarity solve_scaled_pairs(std::span<const Eigen::Vector3d> p, std::span<cons
   Eigen::Matrix3d R = T.R;
   for (int it = 0; it < std::max(1, settings.inner_iterations); ++it) {
     // R-step: maximise tr(Rᵀ Σ b (S a)ᵀ) = tr(Rᵀ Cqa S).
-    R = best_rotation(Cqa * s.asDiagonal());
+    R = nearest_rotation(Cqa * s.asDiagonal());
     // S-step: with c = Rᵀ b, s_j = Σ a_j c_j / Σ a_j², i.e. diag(Rᵀ Cqa) / aa, clamped (separable, convex).
     const Eigen::Vector3d num = (R.transpose() * Cqa).diagonal();
     Eigen::Vector3d s_new;

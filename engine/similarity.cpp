@@ -48,14 +48,18 @@ Similarity umeyama(std::span<const Eigen::Vector3d> p, std::span<const Eigen::Ve
   C /= wsum;
   var_p /= wsum;
   if (var_p <= 0) return out;
-  Eigen::JacobiSVD<Eigen::Matrix3d> svd(C, Eigen::ComputeFullU | Eigen::ComputeFullV);
-  Eigen::Vector3d d = Eigen::Vector3d::Ones();
-  if (svd.matrixU().determinant() * svd.matrixV().determinant() < 0) d(2) = -1;
-  out.R = svd.matrixU() * d.asDiagonal() * svd.matrixV().transpose();
-  const double c = svd.singularValues().dot(d) / var_p;
+  out.R = nearest_rotation(C);
+  const double c = (out.R.transpose() * C).trace() / var_p;  // = Σ d_i σ_i / var_p
   out.s = Eigen::Vector3d::Constant(c);
   out.t = mq - c * out.R * mp;
   return out;
+}
+
+Eigen::Matrix3d nearest_rotation(const Eigen::Matrix3d& M) {
+  Eigen::JacobiSVD<Eigen::Matrix3d> svd(M, Eigen::ComputeFullU | Eigen::ComputeFullV);
+  Eigen::Vector3d d = Eigen::Vector3d::Ones();
+  if (svd.matrixU().determinant() * svd.matrixV().determinant() < 0) d(2) = -1;
+  return svd.matrixU() * d.asDiagonal() * svd.matrixV().transpose();
 }
 
 double rotation_angle_deg(const Eigen::Matrix3d& Ra, const Eigen::Matrix3d& Rb) {

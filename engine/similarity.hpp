@@ -28,6 +28,9 @@ struct Similarity {
 Similarity umeyama(std::span<const Eigen::Vector3d> p, std::span<const Eigen::Vector3d> q,
                    std::span<const double> weights = {});
 
+// The proper rotation maximising tr(Rᵀ M) (Kabsch: SVD with the sign of the last axis fixed).
+Eigen::Matrix3d nearest_rotation(const Eigen::Matrix3d& M);
+
 // Angle of the rotation R_a · R_bᵀ in degrees.
 double rotation_angle_deg(const Eigen::Matrix3d& Ra, const Eigen::Matrix3d& Rb);
 

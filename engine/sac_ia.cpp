@@ -163,14 +163,8 @@ SacIaResult sac_ia(std::span<const Eigen::Vector3f> templ_points, std::span<cons
     if (int(best.size()) > s.keep) best.pop_back();
   };
   std::uint64_t next = 0;
-  // The cap grows (up to 4×) while fewer than min_scored hypotheses passed the prerejection:
-  // sparse, cluttered scans reject almost every draw and need more of them.
-  const auto cap = [&] {
-    const int scored = int(next) - result.prerejected;
-    return scored < s.min_scored ? 4 * s.max_hypotheses : s.max_hypotheses;
-  };
-  while (int(next) < cap()) {
-    const std::size_t count = std::min<std::size_t>(batch.size(), std::size_t(cap()) - next);
+  while (int(next) < s.max_hypotheses) {
+    const std::size_t count = std::min<std::size_t>(batch.size(), std::size_t(s.max_hypotheses) - next);
     // The bound admits anything that could enter the kept list: the worst kept penalty.
     const double bound = int(best.size()) < s.keep ? INFINITY : best.back().penalty * n_score;
     tbb::parallel_for(tbb::blocked_range<std::size_t>(0, count, 8), [&](const auto& r) {
@@ -214,7 +208,7 @@ SacIaResult sac_ia(std::span<const Eigen::Vector3f> templ_points, std::span<cons
       if (p_good > 0) {
         const double needed = std::log(1 - s.confidence) / std::log(std::max(1e-12, 1 - p_good));
         if (double(next) >= needed) {
-          result.stopped_early = int(next) < cap();
+          result.stopped_early = int(next) < s.max_hypotheses;
           break;
         }
       }

@@ -22,7 +22,6 @@ struct SacIaSettings {
   std::uint64_t seed = 1;          // the random stream (printed in reports)
   int min_hypotheses = 1000;       // never stop before this many
   int max_hypotheses = 100000;     // iteration cap (drawn; most are prerejected cheaply)
-  int min_scored = 300;            // below this many scored (not prerejected), the cap grows up to 4×
   int batch = 512;                 // hypotheses evaluated in parallel between stop checks
   double confidence = 0.999;       // early stop when P(missed an all-inlier sample) < 1 − confidence
   double min_sample_distance = 0.05;  // m: scan samples of one hypothesis at least this far apart
@@ -34,7 +33,7 @@ struct SacIaSettings {
   double inlier_distance = 0.01;   // m: a correspondence agrees with a pose within this distance
   std::optional<Eigen::Vector3d> up_axis;  // template axis that must map near world +z (up prior)
   bool up_any_axis = false;        // weaker prior: SOME template axis (±x, ±y, ±z) maps near world ±z
-  double max_tilt_deg = 20;        // with an up prior: the largest accepted tilt (3-point poses are noisy)
+  double max_tilt_deg = 12;        // with an up prior: the largest accepted tilt
   int keep = 5;                    // best distinct hypotheses returned
 };
 

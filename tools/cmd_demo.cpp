@@ -16,6 +16,9 @@
 #include "library/cpus.hpp"
 #include "library/error.hpp"
 #include "library/starter_library.hpp"
+#include "scheduler/building_input.hpp"
+#include "scheduler/run.hpp"
+#include "scheduler/synth.hpp"
 #include "tools/command_registry.hpp"
 #include "tools/registration_report.hpp"
 
@@ -28,6 +31,7 @@ struct DemoOptions {
   std::string code = "DHRDEZS02";
   std::uint64_t seed = 1;
   int threads = 0;
+  bool single = false;
 };
 
 void run_demo(const DemoOptions& o) {
@@ -67,16 +71,43 @@ void run_demo(const DemoOptions& o) {
   j["truth_T"] = matrix_json(*c.truth);
   write_text_atomic(out / "result.json", j.dump(1) + "\n");
   std::cout << fmt::format("result   {}\n", (out / "result.json").string());
+  if (o.single) return;
+
+  // The whole-building job: the Gate of Supreme Harmony preset, surveyed, then run on the task graph.
+  const SynthReport rep = synth_building(lib, gate_of_supreme_harmony(), out / "taihemen");
+  std::cout << fmt::format("\nbuilding {} — {} decorative components, {} detections, {} survey points\n",
+                           rep.dir.string(), rep.components, rep.detections, rep.points);
+  RunSettings run;
+  run.out = out / "results";
+  run.library = out / "library";
+  run.threads = o.threads;
+  run.seed = o.seed;
+  run.resume = true;  // running the demo again reuses the finished work
+  run.command = "jishou demo";
+  const auto summary = run_buildings(resolve_run_inputs(out / "taihemen"), run);
+  std::cout << fmt::format("run      {} components: {} placed, {} rejected, {} skipped in {:.1f} s\n",
+                           summary["components"].get<int>(), summary["placed"].get<int>(),
+                           summary["rejected"].get<int>(), summary["skipped"].get<int>(),
+                           summary["seconds"].get<double>());
+  if (summary.contains("accuracy"))
+    std::cout << fmt::format("truth    {} of {} placed within LoD 300, {} false placements\n",
+                             summary["accuracy"]["placed_within_lod300"].get<int>(),
+                             summary["accuracy"]["truth_components"].get<int>(),
+                             summary["accuracy"]["false_placements"].get<int>());
+  std::cout << fmt::format("outputs  {}/taihemen/{{placements.json, roof.glb, preview.png}}, ledger {}/ledger.sqlite\n",
+                           run.out.string(), run.out.string());
 }
 
 void setup(CLI::App& app, int&) {
   auto o = std::make_shared<DemoOptions>();
-  auto* sub = app.add_subcommand("demo", "Build the starter library, survey one template on a roof, register it");
+  auto* sub = app.add_subcommand("demo", "The main job on embedded data: one template surveyed and registered, then the "
+                                         "Gate of Supreme Harmony synthesised and run");
   sub->add_option("--out", o->out, "Output folder (library, case, result.json)");
   sub->add_option("--code", o->code, "Library code of the template to survey");
   sub->add_option("--seed", o->seed, "Seed of the survey and the registration");
   sub->add_option("--threads", o->threads, "Threads (default: the CPUs granted)")->check(CLI::Range(1, 4096));
-  sub->footer(example("jishou demo --out demo-out --code DHRDEZS02"));
+  sub->add_flag("--single", o->single, "Only the single-component registration (skip the building run)");
+  sub->footer(example("jishou demo --out demo-out"));
   sub->callback([o] { run_demo(*o); });
 }
 

@@ -32,7 +32,7 @@ std::unique_ptr<ComputeBackend> make_backend(BackendKind kind);
 // The same with `auto` crossing over at `thresholds` (e.g. re-measured on a GPU node).
 std::unique_ptr<ComputeBackend> make_backend(BackendKind kind, const AutoThresholds& thresholds);
 
-// Expected poses a scorer will see (for `auto`): SAC-IA's max_hypotheses.
+// Expected poses a scorer will see (for `auto`): ~1 % of SAC-IA's draws, at least min_hypotheses.
 std::size_t expected_poses(const SacIaSettings& settings);
 
 }  // namespace jishou

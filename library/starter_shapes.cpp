@@ -716,7 +716,7 @@ Part bao_ding(int variant, CounterRng& rng) {
 Part jian_ba(int variant, CounterRng& rng) {
   Part p;
   p.append(sq(V3(0.12, 0.06, 0.04), 0.3, 0.3, 16, 48).translate(V3(0, 0, 0.04)));
-  p.append(sq(V3(0.05, 0.025, 0.12), 0.4, 0.4, 16, 48).translate(V3(0, 0, 0.18)));  // blade stub
+  p.append(sq(V3(0.05, 0.025, 0.12), 0.4, 0.4, 16, 48).translate(V3(0, 0, 0.18)));  // blade root
   p.append(sq(V3(0.04, 0.16 + 0.03 * variant, 0.03), 0.3, 0.6, 12, 48).translate(V3(0, 0, 0.32)));  // guard
   p.append(tube(curve({V3(0, 0, 0.34), V3(0, 0, 0.6)}, 24), [](double) { return V2(0.035, 0.035); },
                 star_section(48, 10, 0.15)));

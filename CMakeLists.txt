@@ -61,6 +61,7 @@ pkg_check_modules(TOMLPP REQUIRED IMPORTED_TARGET tomlplusplus)
 add_subdirectory(library)
 add_subdirectory(engine)
 add_subdirectory(kernels)
+add_subdirectory(detection)
 add_subdirectory(scheduler)
 add_subdirectory(tools)
 

@@ -12,7 +12,7 @@ file(GLOB JISHOU_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_test.cpp)
 foreach(src ${JISHOU_TESTS})
   get_filename_component(name ${src} NAME_WE)
   add_executable(${name} ${src})
-  target_link_libraries(${name} PRIVATE jishou_test_support jishou::scheduler jishou::kernels jishou::engine
+  target_link_libraries(${name} PRIVATE jishou_test_support jishou::scheduler jishou::detection jishou::kernels jishou::engine
     jishou::library GTest::gtest GTest::gtest_main TBB::tbb)
   add_dependencies(${name} jishou)
   jishou_warnings(${name})

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <fmt/format.h>
 #include <nlohmann/json.hpp>
 
 #include "engine/cloud_io.hpp"
@@ -50,6 +51,21 @@ BenchCase load_bench_case(const fs::path& dir) {
         for (int k = 0; k < 4; ++k) M(r, k) = T[r][k].get<double>();
       }
       c.truth = M;
+    }
+    if (j.contains("region")) {
+      const auto& g = j["region"];
+      const auto vec = [&](const char* key) {
+        if (!g.is_object() || !g.contains(key) || !g[key].is_array() || g[key].size() != 3)
+          throw DataError(cj, fmt::format("region.{} must be an array of 3 numbers", key));
+        Eigen::Vector3d v;
+        for (int k = 0; k < 3; ++k) {
+          if (!g[key][k].is_number()) throw DataError(cj, fmt::format("region.{} must be an array of 3 numbers", key));
+          v(k) = g[key][k].get<double>();
+        }
+        return v;
+      };
+      c.region = std::pair{vec("min"), vec("max")};
+      if ((c.region->second.array() < c.region->first.array()).any()) throw DataError(cj, "region.max is below region.min");
     }
   }
   return c;

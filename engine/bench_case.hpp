@@ -19,6 +19,9 @@ struct BenchCase {
   Cloud scan;                             // scan.ply
   double tolerance_m = 0.02;              // case.json tolerance_m (0.02 when absent)
   std::optional<Eigen::Matrix4d> truth;   // case.json truth.T, for scoring only
+  // case.json "region" {"min", "max"} (a jishou extension of FORMAT.md): the detection's box
+  // (full coordinates) a run would give as location prior; cases cut from buildings carry it.
+  std::optional<std::pair<Eigen::Vector3d, Eigen::Vector3d>> region;
 };
 
 // Case folders under `dir` (those holding template.ply and scan.ply), sorted by name.

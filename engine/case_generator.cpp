@@ -190,6 +190,8 @@ void write_bench_case(const BenchCase& c, const CaseSpec& spec, const std::files
   for (int r = 0; r < 4; ++r) T.push_back({(*c.truth)(r, 0), (*c.truth)(r, 1), (*c.truth)(r, 2), (*c.truth)(r, 3)});
   j["truth"] = {{"T", T}};
   j["tolerance_m"] = c.tolerance_m;
+  if (c.region) j["region"] = {{"min", {c.region->first.x(), c.region->first.y(), c.region->first.z()}},
+                               {"max", {c.region->second.x(), c.region->second.y(), c.region->second.z()}}};
   j["noise_sigma_m"] = spec.noise_sigma_m;
   j["outlier_ratio"] = spec.outlier_ratio;
   j["clutter"] = spec.clutter;

@@ -1,6 +1,7 @@
 #include "engine/registration.hpp"
 
 #include <Eigen/Eigenvalues>
+#include <Eigen/Geometry>
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -9,6 +10,7 @@
 #include "engine/backend.hpp"
 #include "engine/downsample.hpp"
 #include "engine/feature_match.hpp"
+#include "engine/robust_loss.hpp"
 #include "engine/sampling.hpp"
 #include "library/log.hpp"
 
@@ -189,6 +191,20 @@ RegistrationResult register_template(const TemplateModel& templ, const Cloud& sc
     cs.up_axis = settings.up_axis;
     cs.up_any_axis = !settings.up_axis && settings.up_any_axis;
   }
+  const auto [tlo, thi] = bounds_of(templ.dense);
+  const Eigen::Vector3d anchor = 0.5 * (tlo + thi).cast<double>();
+  if (settings.region) {
+    const Eigen::Vector3d grow =
+        Eigen::Vector3d::Constant(settings.region_slack * (settings.region->second - settings.region->first).maxCoeff());
+    cs.anchor = anchor;
+    cs.anchor_within = std::pair{settings.region->first - grow - origin, settings.region->second + grow - origin};
+  }
+  // A pose whose template centre leaves the location prior is not this component.
+  const auto outside_prior = [&](const Similarity& T) {
+    if (!cs.anchor_within) return false;
+    const Eigen::Vector3d a = T.apply(anchor);
+    return (a.array() < cs.anchor_within->first.array()).any() || (a.array() > cs.anchor_within->second.array()).any();
+  };
   const ScoreSet score_set{templ.score_points, &score_tree};
   // Sampling pool: keypoints that look like something on the template (best feature distance in
   // the better part) and are not flat (roof planes and ridge faces are the usual clutter).
@@ -213,7 +229,28 @@ RegistrationResult register_template(const TemplateModel& templ, const Cloud& sc
             keypoints.size(), templ.keypoints.size(), coarse.evaluated, coarse.prerejected,
             coarse.correspondence_inliers, coarse.stopped_early ? ", stopped early" : "");
   r.seconds.coarse = since(t_stage);
-  if (coarse.best.empty()) return finish(FitStatus::failed, "coarse registration found no admissible hypothesis");
+  // Starts of the fine stage: the coarse hypotheses and, with a location prior and a known up
+  // axis, the template stood upright at the region's centre in `yaw_seeds` headings (features
+  // on a cluttered crop often miss; the region and the up axis leave only yaw to search).
+  std::vector<Hypothesis> starts = coarse.best;
+  if (settings.region && settings.up_axis && settings.yaw_seeds > 0) {
+    const Eigen::Vector3d up = settings.up_axis->normalized();
+    const Eigen::Matrix3d R0 = Eigen::Quaterniond::FromTwoVectors(up, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+    const Eigen::Vector3d c = 0.5 * (cs.anchor_within->first + cs.anchor_within->second);
+    // Scale from the region's height over the template's height (yaw changes neither).
+    const double th = std::abs(up.dot((thi - tlo).cast<double>()));
+    const double rh = settings.region->second.z() - settings.region->first.z();
+    const double s_seed = th > 0 ? std::clamp(rh / th, se.lo, se.hi) : s0;
+    for (int k = 0; k < settings.yaw_seeds; ++k) {
+      Hypothesis h;
+      h.T.R = Eigen::AngleAxisd(2 * M_PI * k / settings.yaw_seeds, Eigen::Vector3d::UnitZ()).toRotationMatrix() * R0;
+      h.T.s = Eigen::Vector3d::Constant(s_seed);
+      h.T.t = c - s_seed * (h.T.R * anchor);
+      h.index = 0xCE00 + std::uint64_t(k);
+      starts.push_back(h);
+    }
+  }
+  if (starts.empty()) return finish(FitStatus::failed, "coarse registration found no admissible hypothesis");
   const auto full = [&](const Similarity& T) {
     Eigen::Matrix4d M = Eigen::Matrix4d::Identity();
     const Eigen::Matrix3d L = T.linear();
@@ -226,7 +263,6 @@ RegistrationResult register_template(const TemplateModel& templ, const Cloud& sc
 
   // 6. Fine: scaling ICP from the best few hypotheses, re-ranked by the Huber score.
   t_stage = Clock::now();
-  const auto [tlo, thi] = bounds_of(templ.dense);
   ScalingIcpSettings fine = settings.fine;
   const auto fine_settings_for = [&](const Similarity& T) {
     ScalingIcpSettings f = fine;
@@ -242,9 +278,25 @@ RegistrationResult register_template(const TemplateModel& templ, const Cloud& sc
   SacIaSettings rescoring = cs;
   const std::vector<Eigen::Vector3f> rescoring_points = pick(templ.dense, 1000, settings.seed ^ 0xF1E);
   const ScoreSet rescore_set{rescoring_points, &score_tree};
+  // Scan → template term of the re-ranking, on the same scan points for every candidate: a pose
+  // that shrinks into part of the component or slides onto clutter pays for the scan it leaves
+  // unexplained (template → scan distances alone favour such poses).
+  const std::vector<Eigen::Vector3f> rescoring_scan = pick(scan, 1000, settings.seed ^ 0x5CA);
+  const auto scan_term = [&](const Similarity& T) {
+    const double s = T.s.mean();
+    const float reach = float(rescoring.penalty_cap / s);
+    double sum = 0;
+    for (const auto& q : rescoring_scan) {
+      const Eigen::Vector3f p = T.apply_inverse(q.cast<double>()).cast<float>();
+      const float d2 = templ.dense_index->nearest_within(p, reach).second;
+      const double d = std::isfinite(d2) ? std::sqrt(double(d2)) * s : rescoring.penalty_cap;
+      sum += huber(std::min(d, rescoring.penalty_cap), rescoring.huber_delta);
+    }
+    return sum / double(std::max<std::size_t>(1, rescoring_scan.size()));
+  };
   Similarity best_T;
   double best_penalty = INFINITY;
-  for (const Hypothesis& h : coarse.best) {
+  for (const Hypothesis& h : starts) {
     const auto crop = crop_to_template(scan, h.T, tlo, thi, 0.1 * templ.size * s0);
     if (crop.size() < settings.min_points) continue;
     const auto sub = pick(crop, settings.candidate_points, settings.seed ^ h.index);
@@ -255,14 +307,18 @@ RegistrationResult register_template(const TemplateModel& templ, const Cloud& sc
     f.point_to_plane = true;
     const NearestIndex sub_index(sub, float(kIcpCellVoxels * voxel));
     const ScalingIcpResult icp = scaling_icp(*templ.dense_index, sub, h.T, f, &sub_index, templ.dense_normals);
-    const Hypothesis scored = score_pose(icp.T, rescore_set, rescoring);
+    if (outside_prior(icp.T)) continue;
+    Hypothesis scored = score_pose(icp.T, rescore_set, rescoring);
+    scored.penalty += scan_term(icp.T);
     if (settings.observer) settings.observer("refined", full(icp.T), scored.penalty);
     if (scored.penalty < best_penalty) {
       best_penalty = scored.penalty;
       best_T = icp.T;
     }
   }
-  if (!std::isfinite(best_penalty)) return finish(FitStatus::failed, "no coarse hypothesis overlaps enough scan points");
+  if (!std::isfinite(best_penalty))
+    return finish(FitStatus::failed, cs.anchor_within ? "no coarse hypothesis overlaps enough scan points inside the detection's region"
+                                                      : "no coarse hypothesis overlaps enough scan points");
   const double t_candidates = since(t_stage);
   const auto crop = crop_to_template(scan, best_T, tlo, thi, 0.05 * templ.size * s0);
   const auto sub = pick(crop, settings.fine_points, settings.seed ^ 0xF17E);
@@ -301,6 +357,7 @@ RegistrationResult register_template(const TemplateModel& templ, const Cloud& sc
   r.T = full(T);
   r.has_pose = true;
   if (settings.observer) settings.observer("final", r.T, icp.rms);
+  if (outside_prior(T)) return finish(FitStatus::rejected, "the fit drifted out of the detection's region");
   const Verdict v = accept_fit(r.quality, settings.acceptance);
   return finish(v.status, v.reason);
 }

@@ -70,6 +70,12 @@ struct RegistrationSettings {
   AcceptanceSettings acceptance;
   std::optional<Eigen::Vector3d> up_axis;  // template axis that stands upright in the world (+z)
   bool up_any_axis = false;            // without up_axis: some template axis stands upright (axis-aligned model)
+  // Location prior: the detection's region (full world coordinates, axis-aligned lo/hi). The centre
+  // of the template's box must land in it grown by region_slack × its largest extent. Unset: anywhere.
+  std::optional<std::pair<Eigen::Vector3d, Eigen::Vector3d>> region;
+  double region_slack = 0.25;
+  int yaw_seeds = 12;                  // with a region and up_axis: also start the fine stage upright at the region's
+                                       // centre, scaled to its height, in this many headings (0: coarse hypotheses only)
   std::size_t min_points = 10;         // fewer scan points → degenerate
   const ComputeBackend* backend = nullptr;  // FPFH, matching and SAC-IA scoring (null: the oneTBB CPU path)
   // Diagnostics only: called with (stage, T template → world in full coordinates, score) for each

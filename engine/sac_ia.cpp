@@ -135,6 +135,13 @@ SacIaResult sac_ia(std::span<const Eigen::Vector3f> templ_points, std::span<cons
       out.prerejected = true;
       return out;
     }
+    if (s.anchor_within) {
+      const Eigen::Vector3d a = T.apply(s.anchor);
+      if ((a.array() < s.anchor_within->first.array()).any() || (a.array() > s.anchor_within->second.array()).any()) {
+        out.prerejected = true;
+        return out;
+      }
+    }
     out.h.T = T;
     out.h.index = h;
     if (scorer) {  // scored later, the whole batch in one call

@@ -7,6 +7,7 @@
 #include <Eigen/Core>
 #include <cstdint>
 #include <optional>
+#include <utility>
 #include <span>
 #include <vector>
 
@@ -34,6 +35,10 @@ struct SacIaSettings {
   std::optional<Eigen::Vector3d> up_axis;  // template axis that must map near world +z (up prior)
   bool up_any_axis = false;        // weaker prior: SOME template axis (±x, ±y, ±z) maps near world ±z
   double max_tilt_deg = 12;        // with an up prior: the largest accepted tilt
+  // Location prior: the template point `anchor` (template frame) must land inside these bounds
+  // (scan frame, axis-aligned lo/hi) — the detection says where the component is.
+  std::optional<std::pair<Eigen::Vector3d, Eigen::Vector3d>> anchor_within;
+  Eigen::Vector3d anchor = Eigen::Vector3d::Zero();
   int keep = 5;                    // best distinct hypotheses returned
 };
 

@@ -24,6 +24,7 @@
 #include "library/random.hpp"
 #include "library/sha256.hpp"
 #include "library/starter_library.hpp"
+#include "scheduler/crop.hpp"
 #include "scheduler/ledger.hpp"
 #include "scheduler/outputs.hpp"
 
@@ -219,15 +220,7 @@ ComponentOutcome register_component(const BuildingState& b, int index, const Run
     return o;
   }
   // Crop: the region grown by the margin.
-  const auto [rlo, rhi] = d.region.bounds(0);
-  const double margin = st.crop_margin_fraction * (rhi - rlo).maxCoeff() + st.crop_margin_m;
-  const auto [lo, hi] = d.region.bounds(margin);
-  const Cloud& cloud = *b.cloud;
-  const Eigen::Vector3f llo = (lo - cloud.origin).cast<float>(), lhi = (hi - cloud.origin).cast<float>();
-  Cloud crop;
-  crop.origin = cloud.origin;
-  for (const auto& p : cloud.points)
-    if ((p.array() >= llo.array()).all() && (p.array() <= lhi.array()).all()) crop.points.push_back(p);
+  const Cloud crop = crop_region(*b.cloud, d.region, {st.crop_margin_fraction, st.crop_margin_m});
   o.crop_points = crop.size();
   if (crop.size() < 30) {
     o.reason = fmt::format("only {} scan points in the region (need 30)", crop.size());
@@ -246,6 +239,8 @@ ComponentOutcome register_component(const BuildingState& b, int index, const Run
     rs.scale_prior = ext > 0 ? e.nominal_size_m / ext : 1.0;
     rs.acceptance.tolerance_m = lod_tolerance_m(e.lod);
     rs.up_axis = Eigen::Vector3d::UnitZ();
+    rs.region = d.region.bounds(0);
+    rs.region_slack = st.centre_slack_fraction;
     const int bucket = int(std::lround(2.0 * std::log2(std::max(1e-4, scan_spacing / rs.scale_prior))));
     auto model = store.model(code, bucket, st.seed);
     RegistrationResult r = register_template(*model, crop, rs);
@@ -319,6 +314,7 @@ nlohmann::ordered_json run_buildings(const RunInputs& inputs, const RunSettings&
                                 {"seed", st.seed},
                                 {"crop_margin_fraction", st.crop_margin_fraction},
                                 {"crop_margin_m", st.crop_margin_m},
+                                {"centre_slack_fraction", st.centre_slack_fraction},
                                 {"threshold", st.rule.threshold},
                                 {"top_n", st.rule.top_n},
                                 {"preview", st.preview},

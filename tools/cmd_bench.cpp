@@ -29,6 +29,7 @@ struct BenchOptions {
   std::uint64_t seed = 1;
   bool diagnose = false;
   bool no_up_prior = false;
+  std::string up_axis;
   std::string backend = "cpu";
 };
 
@@ -62,7 +63,9 @@ void run_bench(const BenchOptions& o) {
     rs.seed = o.seed;
     rs.acceptance.tolerance_m = c.tolerance_m;
     rs.up_any_axis = !o.no_up_prior;
+    if (!o.up_axis.empty()) rs.up_axis = parse_axis(o.up_axis, "--up-axis");
     rs.backend = backend.get();
+    rs.region = c.region;  // the location prior a run gives
     if (o.diagnose && c.truth)
       rs.observer = [&](const char* stage, const Eigen::Matrix4d& T, double score) {
         log_info("{} {:<8} error {:8.2f} mm  score {:.3g}", name, stage, bench_error_m(c.templ, T, *c.truth) * 1000,
@@ -145,6 +148,9 @@ void setup(CLI::App& app, int&) {
       ->check(CLI::IsMember({"cpu", "opencl", "auto"}));
   sub->add_flag("--no-up-prior", opts->no_up_prior,
                 "Drop the prior that some template axis stands upright in the world (+z up)");
+  sub->add_option("--up-axis", opts->up_axis,
+                  "Template axis that stands upright in every case (x, y, z, -x, …), as a run knows (+z)")
+      ->excludes("--no-up-prior");
   sub->add_flag("--diagnose", opts->diagnose, "Log the error of every intermediate pose against the truth (stderr)");
   sub->footer(example("jishou bench ../shared/bench/cases --threads 2 --json bench.json"));
   sub->callback([opts] { run_bench(*opts); });
@@ -159,12 +165,13 @@ JISHOU_REGISTER_COMMAND(300, jishou::cli::setup);
 #include "engine/case_generator.hpp"
 #include "library/catalogue.hpp"
 #include "library/starter_library.hpp"
+#include "scheduler/building_cases.hpp"
 
 namespace jishou::cli {
 namespace {
 
 struct GenOptions {
-  std::string out, library;
+  std::string out, library, from_building;
   int count = 8;
   std::uint64_t seed = 1;
 };
@@ -172,6 +179,12 @@ struct GenOptions {
 void run_gen(const GenOptions& o) {
   const Library lib = open_library(o.library.empty() ? std::nullopt : std::optional<std::filesystem::path>(o.library));
   if (lib.entries.empty()) throw DataError(lib.dir / "catalogue.json", "the library has no templates");
+  if (!o.from_building.empty()) {
+    const BuildingCasesReport r = write_building_cases(lib, o.from_building, o.out);
+    std::cout << fmt::format("{}: {} cases written, {} detections skipped (no true component of their type)\n", o.out,
+                             r.cases, r.skipped);
+    return;
+  }
   // Scenario mix like the public set: clean, clutter, partial, noise, sparse, outliers, anisotropic, offsets.
   struct Scenario {
     const char* tag;
@@ -213,7 +226,10 @@ void setup_gen(CLI::App& app, int&) {
   sub->add_option("--count", o->count, "Number of cases")->check(CLI::Range(1, 10000));
   sub->add_option("--seed", o->seed, "Seed of the cases");
   sub->add_option("--library", o->library, "Library folder (default: the starter library)");
-  sub->footer(example("jishou bench-gen --out my-cases --count 16 --seed 7 && jishou bench my-cases"));
+  sub->add_option("--from-building", o->from_building,
+                  "Cut the cases from a synthetic building folder instead: each detection's crop with its true pose");
+  sub->footer(example("jishou bench-gen --out my-cases --count 16 --seed 7 && jishou bench my-cases") +
+              "  jishou synth --preset taihemen --out th && jishou bench-gen --from-building th --out th-cases\n");
   sub->callback([o] { run_gen(*o); });
 }
 

@@ -1,0 +1,17 @@
+#include "scheduler/crop.hpp"
+
+namespace jishou {
+
+Cloud crop_region(const Cloud& cloud, const Region& region, const CropSettings& settings) {
+  const auto [rlo, rhi] = region.bounds(0);
+  const double margin = settings.margin_fraction * (rhi - rlo).maxCoeff() + settings.margin_m;
+  const auto [lo, hi] = region.bounds(margin);
+  const Eigen::Vector3f llo = (lo - cloud.origin).cast<float>(), lhi = (hi - cloud.origin).cast<float>();
+  Cloud crop;
+  crop.origin = cloud.origin;
+  for (const auto& p : cloud.points)
+    if ((p.array() >= llo.array()).all() && (p.array() <= lhi.array()).all()) crop.points.push_back(p);
+  return crop;
+}
+
+}  // namespace jishou

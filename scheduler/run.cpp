@@ -244,6 +244,19 @@ ComponentOutcome register_component(const BuildingState& b, int index, const Run
     const int bucket = int(std::lround(2.0 * std::log2(std::max(1e-4, scan_spacing / rs.scale_prior))));
     auto model = store.model(code, bucket, st.seed);
     RegistrationResult r = register_template(*model, crop, rs);
+    if (r.status == FitStatus::accepted) {
+      // The template keeps its category's proportions (seed's Table 3); a fit that distorts a
+      // ruled ratio by more than st.max_proportion_change is leaning on something else.
+      const ProportionRule& rule = proportion_rule_for(e.category);
+      for (int t = 0; t < rule.term_count && r.status == FitStatus::accepted; ++t) {
+        const double change = r.scale(int(rule.terms[t].numerator)) / r.scale(int(rule.terms[t].denominator));
+        if (std::abs(std::log(change)) > std::log(1 + st.max_proportion_change)) {
+          r.status = FitStatus::rejected;
+          r.reason = fmt::format("the fit changes the {} proportion ({}) by a factor {:.3f} (at most {:.0f} %)", rule.id,
+                                 rule.description, change, 100 * st.max_proportion_change);
+        }
+      }
+    }
     results[code] = r;
     return {{r.status, r.reason}, r.quality.rms_m};
   };
@@ -315,6 +328,7 @@ nlohmann::ordered_json run_buildings(const RunInputs& inputs, const RunSettings&
                                 {"crop_margin_fraction", st.crop_margin_fraction},
                                 {"crop_margin_m", st.crop_margin_m},
                                 {"centre_slack_fraction", st.centre_slack_fraction},
+                                {"max_proportion_change", st.max_proportion_change},
                                 {"threshold", st.rule.threshold},
                                 {"top_n", st.rule.top_n},
                                 {"preview", st.preview},

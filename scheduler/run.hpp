@@ -37,6 +37,7 @@ struct RunSettings {
   std::uint64_t seed = 1;
   double crop_margin_fraction = 0.2;  // crop = region grown by this × its largest extent …
   double crop_margin_m = 0.05;        // … plus this (m)
+  double max_proportion_change = 0.25;  // a fit may change a proportion rule's ratio by at most this factor
   double centre_slack_fraction = 0.25;  // the fit's centre must stay in the region grown by this × its largest extent
   ConfidenceRuleSettings rule;
   int buildings_in_flight = 2;     // limiter: buildings loaded at once (memory bound)

@@ -113,12 +113,12 @@ BuildingInput load_building(const fs::path& dir) {
   if (!fs::exists(file, ec)) throw MissingInput(file, "not found (a building folder holds building.toml)");
   const toml::table t = parse_toml(file);
   static const std::set<std::string> known = {"name", "roof_type", "grade", "cloud", "detections",
-                                              "truth", "images", "cameras"};
+                                              "truth", "images", "cameras", "image_boxes", "model"};
   for (const auto& [k, v] : t) {
     (void)v;
     if (!known.count(std::string(k.str())))
       throw DataError(file, fmt::format("unknown key '{}' (known: name roof_type grade cloud detections truth images "
-                                        "cameras)", k.str()));
+                                        "cameras image_boxes model)", k.str()));
   }
   BuildingInput b;
   b.dir = fs::absolute(dir).lexically_normal();
@@ -142,8 +142,16 @@ BuildingInput load_building(const fs::path& dir) {
   if (auto s = get_string(t, file, "truth", false); !s.empty()) b.truth = existing_file(b.dir, s, file, "truth");
   if (auto s = get_string(t, file, "images", false); !s.empty())
     b.images = existing_file(b.dir, s, file, "images", true);
-  if (auto s = get_string(t, file, "cameras", false); !s.empty())
-    b.cameras = existing_file(b.dir, s, file, "cameras");
+  if (auto s = get_string(t, file, "cameras", false); !s.empty()) {
+    const fs::path p = fs::path(s).is_absolute() ? fs::path(s) : b.dir / s;
+    b.cameras = existing_file(b.dir, s, file, "cameras", fs::is_directory(p, ec));  // a model folder or a file
+  }
+  if (auto s = get_string(t, file, "image_boxes", false); !s.empty())
+    b.image_boxes = existing_file(b.dir, s, file, "image_boxes");
+  if (auto s = get_string(t, file, "model", false); !s.empty()) b.model = existing_file(b.dir, s, file, "model");
+  if ((b.image_boxes || b.model) && !(b.images && b.cameras))
+    throw DataError(file, fmt::format("key '{}' needs the photos: give 'images' (folder) and 'cameras' (poses) too",
+                                      b.image_boxes ? "image_boxes" : "model"));
   return b;
 }
 
@@ -174,7 +182,8 @@ std::vector<Detection> read_detections(const fs::path& file) {
       if (!known.count(k)) throw DataError(file, fmt::format("{}: unknown key '{}'", where, k));
     }
     if (d.contains("image_box"))
-      throw DataError(file, where + ": image boxes ('image_box') are not supported yet; give a 3D 'box' or 'sphere'");
+      throw DataError(file, where + ": image boxes ('image_box') belong in the building's image-boxes file (building.toml "
+                                    "'image_boxes', with 'images' and 'cameras'); give a 3D 'box' or 'sphere' here");
     Detection det;
     det.id = fmt::format("d{}", i);
     if (d.contains("id")) {

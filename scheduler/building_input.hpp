@@ -44,8 +44,10 @@ struct BuildingInput {
   std::filesystem::path cloud;      // survey cloud file (absolute)
   std::optional<std::filesystem::path> detections;  // detections JSON
   std::optional<std::filesystem::path> truth;       // truth.json of a synthetic building
-  std::optional<std::filesystem::path> images;      // reserved (image folder; the detection issue uses it)
-  std::optional<std::filesystem::path> cameras;     // reserved (camera poses file)
+  std::optional<std::filesystem::path> images;      // photo folder (names as the camera poses give them)
+  std::optional<std::filesystem::path> cameras;     // camera poses: COLMAP model folder or file, Bundler .out
+  std::optional<std::filesystem::path> image_boxes; // given image boxes (detection/image_box_io.hpp JSON)
+  std::optional<std::filesystem::path> model;       // detector model manifest (the detector's)
 };
 
 inline constexpr const char* kBuildingFile = "building.toml";
@@ -54,7 +56,8 @@ inline constexpr const char* kBuildingFile = "building.toml";
 BuildingInput load_building(const std::filesystem::path& dir);
 
 // Reads a detections JSON file ({"detections": [...]}); DataError naming the file, the entry and
-// the field. Image boxes ("image_box") are recognised but refused until the detection issue lands.
+// the field. Image boxes ("image_box") are refused with a pointer to the building's image-boxes
+// file (building.toml `image_boxes` with `images` and `cameras`), where 2D boxes belong.
 std::vector<Detection> read_detections(const std::filesystem::path& file);
 
 // A truth.json component: its code, class and T (template → world, full coordinates).

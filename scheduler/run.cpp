@@ -26,6 +26,7 @@
 #include "library/starter_library.hpp"
 #include "scheduler/ledger.hpp"
 #include "scheduler/outputs.hpp"
+#include "scheduler/photo_input.hpp"
 
 namespace jishou {
 namespace fs = std::filesystem;
@@ -55,6 +56,7 @@ struct BuildingPlan {
   BuildingInput input;
   std::vector<Detection> detections;
   std::vector<TruthComponent> truth;
+  nlohmann::ordered_json photos;         // the photo path's report (null on the 3D path)
   std::string input_hash;
   std::map<int, ComponentOutcome> done;  // finished in an earlier run (resume)
   std::size_t seq0 = 0;                  // first global sequence number (detections, then the end marker)
@@ -288,6 +290,7 @@ std::string hash_inputs(const BuildingInput& b) {
   std::string all = sha256_file_hex(b.dir / kBuildingFile) + sha256_file_hex(b.cloud);
   if (b.detections) all += sha256_file_hex(*b.detections);
   if (b.truth) all += sha256_file_hex(*b.truth);
+  all += photo_inputs_hash(b);
   return sha256_hex(all);
 }
 
@@ -334,7 +337,8 @@ nlohmann::ordered_json run_buildings(const RunInputs& inputs, const RunSettings&
   for (const auto& dir : inputs.buildings) {
     auto p = std::make_unique<BuildingPlan>();
     p->input = load_building(dir);
-    if (p->input.detections) p->detections = read_detections(*p->input.detections);
+    const bool from_photos = detection_source(p->input) != "3d";
+    if (p->input.detections && !from_photos) p->detections = read_detections(*p->input.detections);
     if (p->input.truth) p->truth = read_truth(*p->input.truth);
     p->input_hash = hash_inputs(p->input);
     const auto prev = ledger.building(p->input.id);
@@ -345,6 +349,11 @@ nlohmann::ordered_json run_buildings(const RunInputs& inputs, const RunSettings&
       s["resumed"] = "finished earlier";
       finished_summaries.push_back(s);
       continue;
+    }
+    if (from_photos) {  // photos + model or image boxes → detections (reads the cloud once more)
+      PhotoDetections pd = detections_from_photos(p->input);
+      p->detections = std::move(pd.detections);
+      p->photos = std::move(pd.report);
     }
     if (same) {
       for (const auto& c : ledger.components(p->input.id))
@@ -509,6 +518,7 @@ nlohmann::ordered_json run_buildings(const RunInputs& inputs, const RunSettings&
           }
           pj["ridge_check"] = ridge_check(p.input, lib, current, centre);
           if (p.input.truth) pj["accuracy"] = accuracy_against_truth(p.truth, current, mesh);
+          if (!p.photos.is_null()) pj["photos"] = photo_outputs(dir, p.input, p.photos, p.detections, p.truth, current, lib, mesh);
           const int W = 960, H = 720;
           std::vector<unsigned char> image;
           if (st.preview && cloud) image = render_preview(*cloud, current, mesh, W, H);
@@ -536,6 +546,7 @@ nlohmann::ordered_json run_buildings(const RunInputs& inputs, const RunSettings&
                                       {"placed", c.placed}, {"rejected", c.rejected}, {"skipped", c.skipped},
                                       {"ridge_ok", pj["ridge_check"]["ok"]}};
           if (pj.contains("accuracy")) s["accuracy"] = pj["accuracy"];
+          if (pj.contains("photos")) s["photos"] = pj["photos"];
           if (!r.b->error.empty()) s["error"] = r.b->error;
           lb.summary = s.dump();
           ledger.finish_building(lb);

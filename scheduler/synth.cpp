@@ -17,6 +17,7 @@
 #include "library/codes.hpp"
 #include "library/error.hpp"
 #include "library/random.hpp"
+#include "scheduler/synth_photos.hpp"
 
 namespace jishou {
 namespace fs = std::filesystem;
@@ -326,6 +327,7 @@ struct Placed {
   double size;              // largest extent after scaling
   bool eave = false;        // sits at the eave (seen from outside and below)
   Vector3d outward = Vector3d::UnitX();
+  std::uint32_t face_begin = 0, face_end = 0;  // its faces in the scene mesh
 };
 
 struct TemplateCache {
@@ -406,8 +408,9 @@ SynthReport synth_building(const Library& lib, const SynthSettings& st, const fs
       lo = lo.cwiseMin(w);
       hi = hi.cwiseMax(w);
     }
-    comps.push_back({&e, T, lo, hi, (hi - lo).maxCoeff(), eave, outward});
+    const auto f0 = std::uint32_t(scene.mesh.faces.size());
     add_mesh(scene, m, T);
+    comps.push_back({&e, T, lo, hi, (hi - lo).maxCoeff(), eave, outward, f0, std::uint32_t(scene.mesh.faces.size())});
   };
   auto extent_x = [&](const Entry& e) {
     const auto [lo, hi] = cache.get(e).local_bounds();
@@ -643,6 +646,27 @@ SynthReport synth_building(const Library& lib, const SynthSettings& st, const fs
   }
 
   fs::create_directories(dir);
+  SynthPhotoReport photos;
+  if (st.photos) {
+    std::vector<SynthPhotoComponent> pc;
+    for (const Placed& p : comps) {
+      std::string label = class_label(*p.entry);
+      bool detectable = false;
+      for (const auto& dc : detector_classes()) detectable = detectable || label == dc.label;
+      pc.push_back({detectable ? label : "", p.face_begin, p.face_end, p.lo, p.hi, p.eave, p.outward});
+    }
+    SynthPhotoSettings ps;
+    ps.seed = st.seed;
+    ps.width = st.photo_width;
+    ps.height = st.photo_height;
+    ps.focal = 0.875 * st.photo_width;
+    ps.miss_rate = st.miss_rate;
+    ps.low_confidence_rate = st.low_confidence_rate;
+    ps.wrong_class_rate = st.wrong_class_rate;
+    ps.false_positives = st.false_positives;
+    photos = write_synth_photos(scene.mesh, pc, origin, roof.extent, ps, dir);
+    truth["image_boxes"] = photos.box_truth;
+  }
   write_cloud_ply(dir / "scan.ply", cloud);
   write_text_atomic(dir / "truth.json", truth.dump(1) + "\n");
   write_text_atomic(dir / "detections.json", det.dump(1) + "\n");
@@ -655,13 +679,18 @@ SynthReport synth_building(const Library& lib, const SynthSettings& st, const fs
   write_text_atomic(dir / "building.toml",
                     fmt::format("# synthetic building written by jishou synth (seed {})\n"
                                 "name = \"{}\"\nroof_type = \"{}\"\ngrade = {}\ncloud = \"scan.ply\"\n"
-                                "detections = \"detections.json\"\ntruth = \"truth.json\"\n",
-                                st.seed, name_escaped, rt, st.grade));
+                                "detections = \"detections.json\"\ntruth = \"truth.json\"\n{}",
+                                st.seed, name_escaped, rt, st.grade,
+                                st.photos ? "# photos: `jishou run` takes them (and the image boxes) over detections.json\n"
+                                            "images = \"images\"\ncameras = \"sparse\"\nimage_boxes = \"image_boxes.json\"\n"
+                                          : ""));
   SynthReport rep;
   rep.dir = dir;
   rep.components = comps.size();
   rep.detections = det["detections"].size();
   rep.points = cloud.size();
+  rep.photos = photos.photos;
+  rep.image_boxes = photos.boxes;
   return rep;
 }
 

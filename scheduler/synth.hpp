@@ -26,6 +26,10 @@ struct SynthSettings {
   // Detector simulation (fractions of the true components; false positives per building).
   double miss_rate = 0.02, low_confidence_rate = 0.12, wrong_class_rate = 0.06;
   int false_positives = 2;
+  // Photos (scheduler/synth_photos.hpp): rendered views, COLMAP poses and image boxes from the
+  // projected truth; building.toml then names them, so `jishou run` takes the photo path.
+  bool photos = false;
+  int photo_width = 800, photo_height = 600;
 };
 
 // The seed's case: the Gate of Supreme Harmony (太和门), DG, seven zou shou and the immortal on
@@ -37,9 +41,13 @@ struct SynthReport {
   std::size_t components = 0;   // true components placed (truth.json)
   std::size_t detections = 0;   // detections written (after misses, with false positives)
   std::size_t points = 0;       // survey points
+  std::size_t photos = 0;       // photos rendered (settings.photos)
+  std::size_t image_boxes = 0;  // image boxes written with them
 };
 
-// Writes DIR/{building.toml, scan.ply, truth.json, detections.json} (each atomically). UsageError
+// Writes DIR/{building.toml, scan.ply, truth.json, detections.json} (each atomically), with photos
+// also DIR/images/, DIR/sparse/ (COLMAP text), DIR/image_boxes.json and in truth.json the true
+// component of every image box ("image_boxes": index into "components", -1 false positive). UsageError
 // for a bad roof type or grade, or when the library lacks a template a component needs.
 SynthReport synth_building(const Library& lib, const SynthSettings& settings, const std::filesystem::path& dir);
 

@@ -24,3 +24,7 @@ if(TARGET buildings_test)
   find_package(OpenImageIO REQUIRED)
   target_link_libraries(buildings_test PRIVATE TinyGLTF::TinyGLTF OpenImageIO::OpenImageIO)
 endif()
+# The cameras test writes a JPEG with an EXIF orientation tag (OpenImageIO).
+if(TARGET cameras_test)
+  target_link_libraries(cameras_test PRIVATE OpenImageIO::OpenImageIO)
+endif()

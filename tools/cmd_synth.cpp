@@ -18,11 +18,13 @@ struct SynthOptions {
   std::string out, library, roof_type = "DG", preset, id;
   int grade = -1, complex = 0, threads = 0, false_positives = 2;
   std::uint64_t seed = 1;
-  bool no_tile_ends = false, json = false, perfect = false;
+  bool no_tile_ends = false, json = false, perfect = false, photos = false;
 };
 
 nlohmann::json report_json(const SynthReport& r) {
-  return {{"dir", r.dir.string()}, {"components", r.components}, {"detections", r.detections}, {"points", r.points}};
+  nlohmann::json j = {{"dir", r.dir.string()}, {"components", r.components}, {"detections", r.detections}, {"points", r.points}};
+  if (r.photos) j["photos"] = r.photos, j["image_boxes"] = r.image_boxes;
+  return j;
 }
 
 void run(const SynthOptions& o) {
@@ -38,6 +40,7 @@ void run(const SynthOptions& o) {
   if (!o.id.empty()) s.id = o.id;
   s.tile_ends = !o.no_tile_ends;
   s.false_positives = o.false_positives;
+  s.photos = o.photos;
   if (o.perfect) s.miss_rate = s.low_confidence_rate = s.wrong_class_rate = 0;
   tbb::task_arena arena(o.threads > 0 ? o.threads : granted_cpus());
   nlohmann::json out;
@@ -55,8 +58,11 @@ void run(const SynthOptions& o) {
   else if (o.complex > 0)
     std::cout << fmt::format("complex of {} buildings: {}\n", out["buildings"].size(), out["manifest"].get<std::string>());
   else
-    std::cout << fmt::format("{}: {} components, {} detections, {} points\n", o.out, out["components"].get<int>(),
-                             out["detections"].get<int>(), out["points"].get<long>());
+    std::cout << fmt::format("{}: {} components, {} detections, {} points{}\n", o.out, out["components"].get<int>(),
+                             out["detections"].get<int>(), out["points"].get<long>(),
+                             o.photos ? fmt::format(", {} photos with {} image boxes", out["photos"].get<int>(),
+                                                    out["image_boxes"].get<int>())
+                                      : "");
 }
 
 void setup(CLI::App& app, int&) {
@@ -72,10 +78,11 @@ void setup(CLI::App& app, int&) {
   sub->add_option("--library", o->library, "Library folder (default: the starter library)");
   sub->add_option("--false-positives", o->false_positives, "False detections per building")->check(CLI::Range(0, 50));
   sub->add_flag("--no-tile-ends", o->no_tile_ends, "Leave out the round tile ends along the eaves");
+  sub->add_flag("--photos", o->photos, "Also render photos with COLMAP poses and image boxes (the run then uses them)");
   sub->add_flag("--perfect-detector", o->perfect, "No misses, low confidences or wrong classes (false positives stay)");
   sub->add_option("--threads", o->threads, "Threads (default: the CPUs granted)")->check(CLI::Range(1, 4096));
   sub->add_flag("--json", o->json, "Print what was written as JSON");
-  sub->footer(example("jishou synth --preset taihemen --out taihemen\n  jishou synth --complex 20 --seed 7 --out site"));
+  sub->footer(example("jishou synth --preset taihemen --out taihemen\n  jishou synth --preset taihemen --photos --out taihemen-photos\n  jishou synth --complex 20 --seed 7 --out site"));
   sub->callback([o] { run(*o); });
 }
 

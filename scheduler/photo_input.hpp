@@ -1,0 +1,60 @@
+// The photo path of a run: a building with photos (building.toml `images` + `cameras`) and either
+// a detector model (`model`, a model manifest) or given image boxes (`image_boxes`) gets its
+// detections from the photos (detection/photo_regions.hpp) instead of its 3D detections file.
+// Priority: photos + model, then photos + image boxes, then the 3D detections.
+#pragma once
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "detection/cameras.hpp"
+#include "detection/image_box.hpp"
+#include "detection/photo_regions.hpp"
+#include "engine/cloud.hpp"
+#include "scheduler/building_input.hpp"
+#include "scheduler/outputs.hpp"
+
+namespace jishou {
+
+// Which source a building's detections come from: "photos+model", "photos+image_boxes" or "3d".
+std::string detection_source(const BuildingInput& b);
+
+// The model path: the YOLOv3 detector (detection/detector.hpp, `Detector(const ModelManifest&)`,
+// `detect(image file) → ImageBoxes`) run on every photo the poses name. Until the detector is in
+// the build this throws UsageError saying so.
+ImageBoxes detect_images(const std::filesystem::path& model_manifest, const std::filesystem::path& images_dir,
+                         const CameraSet& cameras);
+
+struct PhotoDetections {
+  std::vector<Detection> detections;   // one per merged component, ids "p000"…
+  nlohmann::ordered_json report;       // source, counts, per-detection members (photo_detections.json)
+};
+
+// Reads the cameras and the boxes (or runs the detector), checks every boxed photo against its
+// camera (stored size = camera size: a photo rotated by its EXIF orientation is refused, as
+// COLMAP ignores that tag), loads the cloud and takes the boxes to 3D regions. A class label that
+// is a library code becomes the detection's code. Errors name the file.
+PhotoDetections detections_from_photos(const BuildingInput& b, const PhotoRegionSettings& settings = {});
+
+// SHA-256 over the photo inputs (cameras files, image boxes, model manifest, boxed photos); empty
+// when the building takes the 3D path. Goes into the building's input hash (resume).
+std::string photo_inputs_hash(const BuildingInput& b);
+
+// Writes DIR/photo_detections.json (the report plus the outcome of each detection) and returns
+// the summary for placements.json: detections, regions, and against truth.json when there is
+// one: truth components whose centre a region contains, regions containing none, and the type
+// check (a wrong type placed although the true class was among the detection's top three). When
+// truth.json maps every image box to its true component ("image_boxes", as `jishou synth
+// --photos` writes), "goals" measures the goals exactly: of the components that got a
+// box, those whose detection (the one holding most of their boxes) has a region containing the
+// component's centre, and among them those placed with a wrong class while the true class was
+// in the detection's top three.
+nlohmann::ordered_json photo_outputs(const std::filesystem::path& dir, const BuildingInput& b,
+                                     const nlohmann::ordered_json& report,
+                                     const std::vector<Detection>& detections, const std::vector<TruthComponent>& truth,
+                                     const std::vector<ComponentOutcome>& outcomes, const Library& lib,
+                                     const MeshLookup& mesh);
+
+}  // namespace jishou

@@ -1,0 +1,187 @@
+// The photo path end to end: `jishou synth --photos` (rendered photos, COLMAP poses, image boxes
+// from the projected truth), then `jishou run` taking photos + image boxes to 3D regions and
+// through the confidence rule; the goals measured against the truth.
+#include <gtest/gtest.h>
+
+#include <map>
+#include <set>
+#include <nlohmann/json.hpp>
+
+#include "detection/cameras.hpp"
+#include "detection/image_box_io.hpp"
+#include "library/atomic_file.hpp"
+#include "library/starter_library.hpp"
+#include "scheduler/building_input.hpp"
+#include "test_support.hpp"
+
+namespace jishou {
+namespace {
+namespace fs = std::filesystem;
+using Eigen::Vector3d;
+using test::run_cli;
+using test::TempDir;
+
+// A small building (flush gable, grade 1, no tile ends: 14 components) with photos, and its run.
+class Photos : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    dir_ = std::make_unique<TempDir>();
+    const auto s = run_cli("synth --roof-type SF --grade 1 --seed 11 --no-tile-ends --false-positives 1 --id hall --photos "
+                           "--out '" + building().string() + "' --json");
+    ASSERT_EQ(s.exit_code, 0) << s.err;
+    synth_ = nlohmann::json::parse(s.out);
+    const auto r = run_cli("run '" + building().string() + "' --out '" + out().string() + "' --threads 2 --json");
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    summary_ = nlohmann::json::parse(r.out);
+  }
+  static void TearDownTestSuite() { dir_.reset(); }
+  static fs::path building() { return dir_->path() / "hall"; }
+  static fs::path out() { return dir_->path() / "out"; }
+  static std::unique_ptr<TempDir> dir_;
+  static nlohmann::json synth_, summary_;
+};
+std::unique_ptr<TempDir> Photos::dir_;
+nlohmann::json Photos::synth_, Photos::summary_;
+
+// Centre of a truth component's template box, placed by its T (full coordinates).
+Vector3d truth_centre(const Library& lib, const TruthComponent& t) {
+  const Mesh m = load_mesh(lib, *lib.find(t.code));
+  const auto [lo, hi] = m.local_bounds();
+  const Vector3d c = m.origin + 0.5 * (lo + hi).cast<double>();
+  return t.T.topLeftCorner<3, 3>() * c + t.T.topRightCorner<3, 1>();
+}
+
+TEST_F(Photos, SynthPhotosAgreeWithTheirPosesAndTruth) {
+  ASSERT_GT(synth_.value("photos", 0), 8);  // the overview ring and close views
+  const CameraSet cams = read_cameras(building() / "sparse", building() / "images");
+  EXPECT_EQ(int(cams.images.size()), synth_["photos"].get<int>());
+  for (const auto& im : cams.images) {
+    const Camera& c = cams.camera_of(im);
+    EXPECT_EQ(stored_image_size(building() / "images" / im.name), std::make_pair(c.width, c.height)) << im.name;
+  }
+  const ImageBoxes boxes = read_image_boxes(building() / "image_boxes.json");
+  EXPECT_EQ(int(boxes.boxes.size()), synth_["image_boxes"].get<int>());
+  const auto truth_json = nlohmann::json::parse(read_file(building() / "truth.json"));
+  const std::vector<int> box_truth = truth_json.at("image_boxes").get<std::vector<int>>();
+  ASSERT_EQ(box_truth.size(), boxes.boxes.size());
+  const std::vector<TruthComponent> truth = read_truth(building() / "truth.json");
+  const Library lib = open_library(std::nullopt);
+  // Every true box holds the projection of its component's centre (poses and renderings agree),
+  // allowing for the simulated box noise (3 % of the size per edge) and partial occlusion.
+  int inside = 0, n = 0, same_class = 0;
+  for (std::size_t b = 0; b < boxes.boxes.size(); ++b) {
+    if (box_truth[b] < 0) continue;
+    const ImageBox& box = boxes.boxes[b];
+    const ImagePose& im = *cams.find(box.image);
+    const auto p = project(cams.camera_of(im), im, truth_centre(lib, truth[std::size_t(box_truth[b])]));
+    ASSERT_TRUE(p);
+    const double gx = 0.15 * (box.x1 - box.x0), gy = 0.15 * (box.y1 - box.y0);
+    ++n;
+    inside += p->pixel.x() >= box.x0 - gx && p->pixel.x() <= box.x1 + gx && p->pixel.y() >= box.y0 - gy &&
+              p->pixel.y() <= box.y1 + gy;
+    same_class += boxes.classes[std::size_t(box.cls)] == truth[std::size_t(box_truth[b])].cls;
+  }
+  ASSERT_GT(n, 20);
+  EXPECT_GE(inside, n * 95 / 100) << inside << " of " << n;
+  // The simulated detector names the true class first for most boxes (6 % of the components are
+  // confused, 12 % have a low confidence but the right class).
+  EXPECT_GE(same_class, n * 75 / 100) << same_class << " of " << n;
+}
+
+TEST_F(Photos, RunTakesThePhotoPathAndMeetsTheGoals) {
+  const auto p = nlohmann::json::parse(read_file(out() / "hall" / "placements.json"));
+  ASSERT_TRUE(p.contains("photos"));
+  EXPECT_EQ(p["photos"]["source"], "photos+image_boxes");
+  for (const auto& c : p["components"]) EXPECT_EQ(c["detection"].get<std::string>()[0], 'p');
+  const auto pd = nlohmann::json::parse(read_file(out() / "hall" / "photo_detections.json"));
+  const auto truth_json = nlohmann::json::parse(read_file(building() / "truth.json"));
+  const std::vector<int> box_truth = truth_json.at("image_boxes").get<std::vector<int>>();
+  const std::vector<TruthComponent> truth = read_truth(building() / "truth.json");
+  const Library lib = open_library(std::nullopt);
+  // Box → merged detection; per true component, the detection holding most of its boxes.
+  std::map<std::size_t, std::size_t> det_of_box;
+  for (std::size_t d = 0; d < pd["detections"].size(); ++d)
+    for (const auto& b : pd["detections"][d]["boxes"]) det_of_box[b.get<std::size_t>()] = d;
+  std::map<int, std::map<std::size_t, int>> votes;
+  std::set<int> detected;
+  for (std::size_t b = 0; b < box_truth.size(); ++b) {
+    if (box_truth[b] < 0) continue;
+    detected.insert(box_truth[b]);
+    if (det_of_box.count(b)) ++votes[box_truth[b]][det_of_box[b]];
+  }
+  ASSERT_GE(detected.size(), 12u) << "most of the 14 components must be boxed";
+  int contained = 0, wrong_with_true_in_top3 = 0, placed = 0;
+  std::map<std::string, const nlohmann::json*> outcome;
+  for (const auto& c : p["components"]) outcome[c["detection"].get<std::string>()] = &c;
+  for (int t : detected) {
+    if (!votes.count(t)) continue;  // no box of it got a region
+    std::size_t best = 0;
+    int most = -1;
+    for (const auto& [d, n] : votes[t])
+      if (n > most) most = n, best = d;
+    const auto& d = pd["detections"][best];
+    const Vector3d c = truth_centre(lib, truth[std::size_t(t)]);
+    bool in = true;
+    for (int a = 0; a < 3; ++a) in = in && c(a) >= d["min"][a].get<double>() && c(a) <= d["max"][a].get<double>();
+    contained += in;
+    const auto it = outcome.find(d["id"].get<std::string>());
+    if (it == outcome.end() || (*it->second)["status"] != "placed") continue;
+    ++placed;
+    std::set<std::string> top;
+    for (const auto& r : d["ranked"]) top.insert(r[0].get<std::string>());
+    const std::string placed_cls = (*it->second)["class"];
+    if (placed_cls != truth[std::size_t(t)].cls && top.count(truth[std::size_t(t)].cls)) ++wrong_with_true_in_top3;
+  }
+  // Goal 1: ≥ 95 % of the detected components get a region containing the true component.
+  EXPECT_GE(double(contained), 0.95 * double(detected.size())) << contained << " of " << detected.size();
+  // Goal 2: with the confidence rule, no wrong type placed where the right one was in the top three.
+  EXPECT_EQ(wrong_with_true_in_top3, 0);
+  EXPECT_GE(placed, 8) << "the registrations must run on the photo regions";
+  // The run's own summary of the same (by region contents) agrees.
+  EXPECT_EQ(p["photos"]["truth"]["placed_wrong_class_true_in_top3"], 0);
+  EXPECT_GE(p["photos"]["truth"]["covered_by_a_region"].get<int>(), int(detected.size()) * 95 / 100);
+  EXPECT_EQ(p["accuracy"]["false_placements"], 0) << p["accuracy"].dump();
+  EXPECT_EQ(summary_["status"], "finished");
+}
+
+TEST(PhotoInputs, ErrorsNameTheKeyOrFile) {
+  TempDir t;
+  const auto s = run_cli("synth --roof-type SF --grade 1 --seed 3 --no-tile-ends --false-positives 0 --id b --photos --out '" +
+                         (t / "b").string() + "'");
+  ASSERT_EQ(s.exit_code, 0) << s.err;
+  const std::string toml = read_file(t / "b" / "building.toml");
+  auto run_with = [&](const std::string& text) {
+    test::write_bytes(t / "b" / "building.toml", text);
+    std::error_code ec;
+    fs::remove_all(t / "out", ec);
+    return run_cli("run '" + (t / "b").string() + "' --out '" + (t / "out").string() + "'");
+  };
+  // Image boxes without poses.
+  std::string no_cams = toml;
+  no_cams.replace(no_cams.find("cameras = \"sparse\"\n"), 19, "");
+  auto r = run_with(no_cams);
+  EXPECT_EQ(r.exit_code, 65);
+  EXPECT_NE(r.err.find("image_boxes"), std::string::npos) << r.err;
+  // The model path names the manifest and says the detector is not in this build.
+  test::write_bytes(t / "b" / "model.json", "{}");
+  r = run_with(toml + "model = \"model.json\"\n");
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.err.find("model.json"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("not available in this build"), std::string::npos) << r.err;
+  // A photo whose stored size differs from its camera (e.g. rotated by its EXIF tag) is refused.
+  const CameraSet cams = read_cameras(t / "b" / "sparse", t / "b" / "images");
+  const std::string first = read_image_boxes(t / "b" / "image_boxes.json").boxes.at(0).image;
+  const Camera& own = cams.camera_of(*cams.find(first));
+  const ImagePose* src = nullptr;  // a photo of the other camera (overview 1200×900, close 800×600)
+  for (const auto& im : cams.images)
+    if (!src && cams.camera_of(im).width != own.width) src = &im;
+  ASSERT_NE(src, nullptr);
+  fs::copy_file(t / "b" / "images" / src->name, t / "b" / "images" / first, fs::copy_options::overwrite_existing);
+  r = run_with(toml);
+  EXPECT_EQ(r.exit_code, 65);
+  EXPECT_NE(r.err.find(first), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("EXIF"), std::string::npos) << r.err;
+}
+
+}  // namespace
+}  // namespace jishou

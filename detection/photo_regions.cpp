@@ -326,8 +326,11 @@ PhotoRegions photo_regions(const Cloud& cloud, const CameraSet& cams, const Imag
     std::vector<int> order(nc);
     std::iota(order.begin(), order.end(), 0);
     std::stable_sort(order.begin(), order.end(), [&](int a, int b) { return fused[std::size_t(a)] > fused[std::size_t(b)]; });
-    for (int c : order)
-      if (fused[std::size_t(c)] > 0 && int(d.ranked.size()) < std::max(1, st.top_n)) d.ranked.emplace_back(c, fused[std::size_t(c)]);
+    for (int c : order) {
+      const double v = fused[std::size_t(c)];
+      if (v > 0 && (d.ranked.empty() || v >= st.min_alternative) && int(d.ranked.size()) < std::max(1, st.top_n))
+        d.ranked.emplace_back(c, v);
+    }
     out.detections.push_back(std::move(d));
   }
   return out;

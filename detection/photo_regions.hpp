@@ -10,7 +10,7 @@
 //   fused scores: per photo the highest score of each class over its merged boxes (a box without
 //   per-class scores counts its confidence for its class and 0 for the others), then the mean
 //   over the photos in the merge. The detection's type is the best fused class, its
-//   alternatives the next two (the top three).
+//   alternatives the next two (the top three) that reach min_alternative.
 #pragma once
 #include <Eigen/Core>
 #include <string>
@@ -33,7 +33,9 @@ struct PhotoRegionSettings {
   double merge_iou = 0.15;          // merge two regions when their IoU reaches this …
   double behind_fraction = 0.6;     // one-sided views: extend the region behind by this × its lateral size
   double one_side_deg = 50;         // … when all view directions lie within this angle of their mean
-  int top_n = 3;                    // classes kept per detection (type + alternatives)
+  int top_n = 3;                    // classes kept per detection (type + alternatives) …
+  double min_alternative = 0.05;    // … an alternative only with at least this fused score (below
+                                    //   it the detector gave the class no support, only noise)
 };
 
 // One image box taken to the cloud.
@@ -55,7 +57,7 @@ struct PhotoDetection {
   Eigen::Vector3d lo = Eigen::Vector3d::Zero(), hi = Eigen::Vector3d::Zero();  // region (full coordinates)
   std::vector<std::size_t> boxes;          // member boxes (indices into ImageBoxes::boxes), ascending
   std::size_t photos = 0;                  // distinct photos among them
-  std::vector<std::pair<int, double>> ranked;  // (class index, fused score) best first, top_n, score > 0
+  std::vector<std::pair<int, double>> ranked;  // (class index, fused score) best first, at most top_n
 };
 
 struct PhotoRegions {

@@ -44,26 +44,40 @@ RuleOutcome apply_confidence_rule(std::vector<Candidate> candidates, const Confi
     return a.confidence != b.confidence ? a.confidence > b.confidence : a.code < b.code;
   });
   const bool high = candidates.front().confidence >= settings.threshold;
-  const std::size_t n = high ? 1 : std::min<std::size_t>(candidates.size(), std::size_t(std::max(1, settings.top_n)));
+  // The types in rank order (a code without a type is its own); the codes of the first n types.
+  const std::size_t types = high ? 1 : std::size_t(std::max(1, settings.top_n));
+  std::vector<std::string> seen;
+  std::vector<std::size_t> order;
+  for (std::size_t i = 0; i < candidates.size(); ++i) {
+    const std::string t = candidates[i].type.empty() ? "\x01" + candidates[i].code : candidates[i].type;
+    if (std::find(seen.begin(), seen.end(), t) == seen.end()) {
+      if (seen.size() == types) continue;
+      seen.push_back(t);
+    }
+    order.push_back(i);
+  }
+  const std::size_t n = seen.size();
   std::vector<std::string> reasons;
   double best_rms = INFINITY;
   bool kept = false;
-  for (std::size_t i = 0; i < n; ++i) {
+  for (std::size_t i : order) {
     const TypeFit f = fit(candidates[i].code);
     out.tried.push_back(candidates[i].code);
     reasons.push_back(fmt::format("{}: {}", candidates[i].code, f.verdict.reason));
     if (f.verdict.status == FitStatus::accepted && f.rms_m < best_rms) {
       best_rms = f.rms_m;
       out.code = candidates[i].code;
-      out.fit_index = i;
+      out.fit_index = out.tried.size() - 1;
       kept = true;
     }
   }
   const std::string tried = fmt::format("{}", fmt::join(reasons, "; "));
   if (kept) {
     out.status = FitStatus::accepted;
-    out.reason = high ? fmt::format("confidence {:.2f} ≥ {:.2f}: registered {}", candidates.front().confidence,
-                                    settings.threshold, out.code)
+    out.reason = high ? order.size() == 1 ? fmt::format("confidence {:.2f} ≥ {:.2f}: registered {}", candidates.front().confidence,
+                                                        settings.threshold, out.code)
+                                          : fmt::format("confidence {:.2f} ≥ {:.2f}: best passing variant of the type is {} ({})",
+                                                        candidates.front().confidence, settings.threshold, out.code, tried)
                       : fmt::format("confidence {:.2f} < {:.2f}: best passing of top {} is {} ({})",
                                     candidates.front().confidence, settings.threshold, n, out.code, tried);
   } else {

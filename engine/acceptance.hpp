@@ -36,6 +36,8 @@ Verdict accept_fit(const FitQuality& q, const AcceptanceSettings& settings);
 struct Candidate {
   std::string code;        // library code of the type
   double confidence = 0;   // detector confidence in [0, 1]
+  std::string type;        // the detected type the code stands for (a class label with several
+                           // template variants); empty: the code is its own type
 };
 
 struct ConfidenceRuleSettings {
@@ -51,9 +53,10 @@ struct RuleOutcome {
   std::string reason;                    // why kept / why skipped
 };
 
-// Applies the rule: `fit(code)` registers one type and returns (verdict, rms). High confidence →
-// that type; low → top n by confidence (ties by code), keep the passing one with the lowest rms;
-// no candidate or none passing → skipped with the reason.
+// Applies the rule: `fit(code)` registers one code and returns (verdict, rms). Types ranked by
+// their best confidence (ties by code). High confidence → that type (every code of it); low →
+// the top n types (every code of them); keep the passing code with the lowest rms; no candidate
+// or none passing → skipped with the reason.
 struct TypeFit {
   Verdict verdict;
   double rms_m = 0;

@@ -158,17 +158,22 @@ std::string class_of(const Library& lib, const std::string& code) {
 }
 
 // Candidate codes of a detection: codes as given (when in the library); a class label becomes the
-// library's codes of that class on the nearest roof type, its confidence split evenly among them.
+// library's codes of that class on the nearest roof type, each with the label's confidence and
+// the label as its type (the confidence rule then treats the variants as one type).
 std::vector<Candidate> candidates_for(const Detection& d, const Library& lib, const std::string& roof,
                                       std::vector<std::string>& unknown) {
-  std::map<std::string, double> best;
+  std::map<std::string, Candidate> best;
+  auto keep = [&](const std::string& code, double conf, const std::string& type) {
+    auto it = best.find(code);
+    if (it == best.end() || conf > it->second.confidence) best[code] = {code, conf, type};
+  };
   auto add = [&](const std::string& code, const std::string& label, double conf) {
     if (!code.empty()) {
       if (!lib.find(code)) {
         unknown.push_back(code);
         return;
       }
-      best[code] = std::max(best[code], conf);
+      keep(code, conf, "");
       return;
     }
     const DetectorClass* dc = nullptr;
@@ -182,13 +187,12 @@ std::vector<Candidate> candidates_for(const Detection& d, const Library& lib, co
       unknown.push_back(label);
       return;
     }
-    const auto& codes = by_distance.begin()->second;
-    for (const auto& c : codes) best[c] = std::max(best[c], conf / double(codes.size()));
+    for (const auto& c : by_distance.begin()->second) keep(c, conf, label);
   };
   add(d.code, d.label, d.confidence);
   for (const auto& a : d.alternatives) add(a.code, a.label, a.confidence);
   std::vector<Candidate> out;
-  for (const auto& [code, conf] : best) out.push_back({code, conf});
+  for (const auto& [code, c] : best) out.push_back(c);
   return out;
 }
 

@@ -73,8 +73,9 @@ SynthPhotoReport write_synth_photos(const Mesh& scene, const std::vector<SynthPh
   std::vector<int> face_comp(scene.faces.size(), -1);
   for (std::size_t c = 0; c < comps.size(); ++c)
     for (std::uint32_t f = comps[c].face_begin; f < comps[c].face_end && f < face_comp.size(); ++f) face_comp[f] = int(c);
-  // Cameras: close views (camera 3) and overview photos (camera 7), ids as COLMAP would leave them.
-  const int wc = st.width, hc = st.height, wo = st.width * 3 / 2, ho = st.height * 3 / 2;
+  // Cameras: close views (camera 3) and overview photos (camera 7, a wider lens), ids as COLMAP
+  // would leave them.
+  const int wc = st.width, hc = st.height, wo = st.width, ho = st.height;
   CameraSet set;
   set.cameras[3] = Camera{3, CameraModel::pinhole, wc, hc, {st.focal, st.focal, wc / 2.0, hc / 2.0}};
   const double radius_all = extent.head<2>().norm() + 1.0;

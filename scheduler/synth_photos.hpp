@@ -24,7 +24,7 @@ struct SynthPhotoComponent {
 
 struct SynthPhotoSettings {
   std::uint64_t seed = 1;
-  int width = 800, height = 600;     // close views (overview photos are 1.5× larger)
+  int width = 800, height = 600;     // every photo
   double focal = 700;                // close views, pixels
   int ring = 8;                      // overview photos around the building
   double min_box_pixels = 150;       // visible pixels a component needs to get a box

@@ -258,8 +258,8 @@ TEST(Cameras, BundlerConvertedAgreesWithBundlersProjection) {
   EXPECT_EQ(cam.model, CameraModel::radial);
   EXPECT_NEAR((im.centre() - C).norm(), 0, 1e-6);
   int checked = 0;
-  for (const Vector3d& d : {Vector3d(1, 20, -3), Vector3d(-2, 21, -4.5), Vector3d(0.5, 19, -2), Vector3d(2.5, 22, -5)}) {
-    const Vector3d X = C + d;
+  for (const Vector3d& P0 : {Vector3d(0.5, -0.3, -5), Vector3d(-1, 0.8, -8), Vector3d(0.2, 0.2, -3), Vector3d(1.5, -1, -10)}) {
+    const Vector3d X = Rb.transpose() * (P0 - tb);  // the world point Bundler's camera sees at P0
     const Vector3d P = Rb * X + tb;
     ASSERT_LT(P.z(), 0) << "in front of a Bundler camera means P.z < 0";
     const Vector2d p = -P.head<2>() / P.z();

@@ -6,6 +6,7 @@
 #include <oneapi/tbb/global_control.h>
 
 #include "detection/photo_regions.hpp"
+#include "engine/acceptance.hpp"
 #include "library/error.hpp"
 
 namespace jishou {
@@ -160,9 +161,9 @@ TEST(PhotoRegions, MergedAcrossPhotosWithFusedScores) {
     boxes.boxes.push_back(b);
   };
   add(0, alo, ahi, {0.7, 0.2, 0.1});
-  add(0, blo, bhi, {0.1, 0.1, 0.8});
-  add(1, alo, ahi, {0.5, 0.4, 0.0});
-  add(2, alo, ahi, {0.3, 0.6, 0.05});
+  add(0, blo, bhi, {0.04, 0.1, 0.8});
+  add(1, alo, ahi, {0.5, 0.4, 0.1});
+  add(2, alo, ahi, {0.3, 0.6, 0.1});
   add(2, blo, bhi, {0.0, 0.2, 0.6});
   const PhotoRegions pr = photo_regions(cloud, s, boxes);
   for (const auto& r : pr.regions) ASSERT_TRUE(r.ok) << "box " << r.box << ": " << r.reason;
@@ -172,15 +173,19 @@ TEST(PhotoRegions, MergedAcrossPhotosWithFusedScores) {
   EXPECT_EQ(a.boxes, (std::vector<std::size_t>{0, 2, 3}));
   EXPECT_EQ(b.boxes, (std::vector<std::size_t>{1, 4}));
   EXPECT_EQ(a.photos, 3u);
-  // Fused = mean over the photos: long (0.7+0.5+0.3)/3 = 0.5, feng (0.2+0.4+0.6)/3 = 0.4, shi 0.05.
+  // Fused = mean over the photos: long (0.7+0.5+0.3)/3 = 0.5, feng (0.2+0.4+0.6)/3 = 0.4, shi 0.1.
   ASSERT_EQ(a.ranked.size(), 3u);
   EXPECT_EQ(a.ranked[0].first, 0);
   EXPECT_NEAR(a.ranked[0].second, 0.5, 1e-12);
   EXPECT_EQ(a.ranked[1].first, 1);
   EXPECT_NEAR(a.ranked[1].second, 0.4, 1e-12);
-  EXPECT_NEAR(a.ranked[2].second, 0.05, 1e-12);
+  EXPECT_NEAR(a.ranked[2].second, 0.1, 1e-12);
+  // B: shi (0.8+0.6)/2, feng 0.15; long (0.04+0)/2 = 0.02 is below min_alternative: left out.
+  ASSERT_EQ(b.ranked.size(), 2u);
   EXPECT_EQ(b.ranked[0].first, 2);
   EXPECT_NEAR(b.ranked[0].second, 0.7, 1e-12);
+  EXPECT_EQ(b.ranked[1].first, 1);
+  EXPECT_NEAR(b.ranked[1].second, 0.15, 1e-12);
   // Seen from several sides, each merged region holds its object's centre and not the other's.
   auto in = [](const PhotoDetection& d, const Vector3d& p) {
     return (p.array() >= d.lo.array()).all() && (p.array() <= d.hi.array()).all();
@@ -222,6 +227,35 @@ TEST(PhotoRegions, DeterministicAtAnyThreadCountAndUnknownImagesRefused) {
     EXPECT_NE(std::string(e.what()).find("not there.jpg"), std::string::npos) << e.what();
     EXPECT_NE(std::string(e.what()).find("box 3"), std::string::npos) << e.what();
   }
+}
+
+TEST(FusedConfidenceRule, VariantsOfOneTypeAreOneType) {
+  // A fused "chuishou" at 0.77 stands for two template variants; a noise alternative fits better.
+  const std::vector<Candidate> c = {{"DGRDECS01", 0.77, "chuishou"}, {"DGRDECS02", 0.77, "chuishou"},
+                                    {"DGRDEZS01", 0.12, "xianren"}, {"DGRDEZS02", 0.1, "long"}};
+  std::vector<std::string> calls;
+  auto fit = [&](const std::string& code) {
+    calls.push_back(code);
+    const double rms = code == "DGRDECS01" ? 0.010 : code == "DGRDECS02" ? 0.008 : 0.005;
+    return TypeFit{{FitStatus::accepted, "ok"}, rms};
+  };
+  RuleOutcome r = apply_confidence_rule(c, {}, fit);  // threshold 0.5: high → that type, both variants
+  EXPECT_EQ(r.tried, (std::vector<std::string>{"DGRDECS01", "DGRDECS02"}));
+  EXPECT_EQ(r.code, "DGRDECS02");
+  EXPECT_EQ(r.fit_index, 1u);
+  EXPECT_EQ(r.status, FitStatus::accepted);
+  calls.clear();
+  ConfidenceRuleSettings low;
+  low.threshold = 0.9;  // low → the top three types, all their codes; the lowest passing rms
+  r = apply_confidence_rule(c, low, fit);
+  EXPECT_EQ(r.tried, (std::vector<std::string>{"DGRDECS01", "DGRDECS02", "DGRDEZS01", "DGRDEZS02"}));
+  EXPECT_EQ(r.code, "DGRDEZS01");
+  low.top_n = 2;
+  r = apply_confidence_rule(c, low, fit);
+  EXPECT_EQ(r.tried, (std::vector<std::string>{"DGRDECS01", "DGRDECS02", "DGRDEZS01"}));
+  // Codes without a type are each their own: a tie at the top registers only the first by code.
+  r = apply_confidence_rule({{"B", 0.6, ""}, {"A", 0.6, ""}}, {}, fit);
+  EXPECT_EQ(r.tried, (std::vector<std::string>{"A"}));
 }
 
 }  // namespace

@@ -144,11 +144,9 @@ TEST_F(Photos, RunTakesThePhotoPathAndMeetsTheGoals) {
   EXPECT_EQ(summary_["status"], "finished");
 }
 
-TEST(PhotoInputs, ErrorsNameTheKeyOrFile) {
+TEST_F(Photos, InputErrorsNameTheKeyOrFile) {
   TempDir t;
-  const auto s = run_cli("synth --roof-type SF --grade 1 --seed 3 --no-tile-ends --false-positives 0 --id b --photos --out '" +
-                         (t / "b").string() + "'");
-  ASSERT_EQ(s.exit_code, 0) << s.err;
+  fs::copy(building(), t / "b", fs::copy_options::recursive);
   const std::string toml = read_file(t / "b" / "building.toml");
   auto run_with = [&](const std::string& text) {
     test::write_bytes(t / "b" / "building.toml", text);
@@ -168,19 +166,26 @@ TEST(PhotoInputs, ErrorsNameTheKeyOrFile) {
   EXPECT_EQ(r.exit_code, 2);
   EXPECT_NE(r.err.find("model.json"), std::string::npos) << r.err;
   EXPECT_NE(r.err.find("not available in this build"), std::string::npos) << r.err;
-  // A photo whose stored size differs from its camera (e.g. rotated by its EXIF tag) is refused.
-  const CameraSet cams = read_cameras(t / "b" / "sparse", t / "b" / "images");
-  const std::string first = read_image_boxes(t / "b" / "image_boxes.json").boxes.at(0).image;
-  const Camera& own = cams.camera_of(*cams.find(first));
-  const ImagePose* src = nullptr;  // a photo of the other camera (overview 1200×900, close 800×600)
-  for (const auto& im : cams.images)
-    if (!src && cams.camera_of(im).width != own.width) src = &im;
-  ASSERT_NE(src, nullptr);
-  fs::copy_file(t / "b" / "images" / src->name, t / "b" / "images" / first, fs::copy_options::overwrite_existing);
+  // Photos whose stored size differs from their camera (as when a camera was calibrated on
+  // EXIF-rotated images) are refused, naming the photo.
+  const std::string cams = read_file(t / "b" / "sparse" / "cameras.txt");
+  const auto at = cams.find("3 PINHOLE 800 600 ");
+  ASSERT_NE(at, std::string::npos) << cams;
+  std::string rotated = cams;
+  rotated.replace(at, 18, "3 PINHOLE 600 800 ");
+  test::write_bytes(t / "b" / "sparse" / "cameras.txt", rotated);
   r = run_with(toml);
   EXPECT_EQ(r.exit_code, 65);
-  EXPECT_NE(r.err.find(first), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("IMG_"), std::string::npos) << r.err;
   EXPECT_NE(r.err.find("EXIF"), std::string::npos) << r.err;
+  // A 2D box in the 3D detections file points at the image-boxes file.
+  test::write_bytes(t / "b" / "sparse" / "cameras.txt", cams);
+  test::write_bytes(t / "b" / "d.json", R"({"detections":[{"class":"long","confidence":0.9,"image_box":[1,2,3,4]}]})");
+  std::string three_d = toml.substr(0, toml.find("# photos"));
+  three_d.replace(three_d.find("detections.json"), 15, "d.json");
+  r = run_with(three_d);
+  EXPECT_EQ(r.exit_code, 65);
+  EXPECT_NE(r.err.find("image_boxes"), std::string::npos) << r.err;
 }
 
 }  // namespace

@@ -27,6 +27,7 @@
 #include "scheduler/crop.hpp"
 #include "scheduler/ledger.hpp"
 #include "scheduler/outputs.hpp"
+#include "scheduler/photo_input.hpp"
 
 namespace jishou {
 namespace fs = std::filesystem;
@@ -56,6 +57,7 @@ struct BuildingPlan {
   BuildingInput input;
   std::vector<Detection> detections;
   std::vector<TruthComponent> truth;
+  nlohmann::ordered_json photos;         // the photo path's report (null on the 3D path)
   std::string input_hash;
   std::map<int, ComponentOutcome> done;  // finished in an earlier run (resume)
   std::size_t seq0 = 0;                  // first global sequence number (detections, then the end marker)
@@ -157,17 +159,22 @@ std::string class_of(const Library& lib, const std::string& code) {
 }
 
 // Candidate codes of a detection: codes as given (when in the library); a class label becomes the
-// library's codes of that class on the nearest roof type, its confidence split evenly among them.
+// library's codes of that class on the nearest roof type, each with the label's confidence and
+// the label as its type (the confidence rule then treats the variants as one type).
 std::vector<Candidate> candidates_for(const Detection& d, const Library& lib, const std::string& roof,
                                       std::vector<std::string>& unknown) {
-  std::map<std::string, double> best;
+  std::map<std::string, Candidate> best;
+  auto keep = [&](const std::string& code, double conf, const std::string& type) {
+    auto it = best.find(code);
+    if (it == best.end() || conf > it->second.confidence) best[code] = {code, conf, type};
+  };
   auto add = [&](const std::string& code, const std::string& label, double conf) {
     if (!code.empty()) {
       if (!lib.find(code)) {
         unknown.push_back(code);
         return;
       }
-      best[code] = std::max(best[code], conf);
+      keep(code, conf, "");
       return;
     }
     const DetectorClass* dc = nullptr;
@@ -181,13 +188,12 @@ std::vector<Candidate> candidates_for(const Detection& d, const Library& lib, co
       unknown.push_back(label);
       return;
     }
-    const auto& codes = by_distance.begin()->second;
-    for (const auto& c : codes) best[c] = std::max(best[c], conf / double(codes.size()));
+    for (const auto& c : by_distance.begin()->second) keep(c, conf, label);
   };
   add(d.code, d.label, d.confidence);
   for (const auto& a : d.alternatives) add(a.code, a.label, a.confidence);
   std::vector<Candidate> out;
-  for (const auto& [code, conf] : best) out.push_back({code, conf});
+  for (const auto& [code, c] : best) out.push_back(c);
   return out;
 }
 
@@ -296,6 +302,7 @@ std::string hash_inputs(const BuildingInput& b) {
   std::string all = sha256_file_hex(b.dir / kBuildingFile) + sha256_file_hex(b.cloud);
   if (b.detections) all += sha256_file_hex(*b.detections);
   if (b.truth) all += sha256_file_hex(*b.truth);
+  all += photo_inputs_hash(b);
   return sha256_hex(all);
 }
 
@@ -344,7 +351,8 @@ nlohmann::ordered_json run_buildings(const RunInputs& inputs, const RunSettings&
   for (const auto& dir : inputs.buildings) {
     auto p = std::make_unique<BuildingPlan>();
     p->input = load_building(dir);
-    if (p->input.detections) p->detections = read_detections(*p->input.detections);
+    const bool from_photos = detection_source(p->input) != "3d";
+    if (p->input.detections && !from_photos) p->detections = read_detections(*p->input.detections);
     if (p->input.truth) p->truth = read_truth(*p->input.truth);
     p->input_hash = hash_inputs(p->input);
     const auto prev = ledger.building(p->input.id);
@@ -355,6 +363,11 @@ nlohmann::ordered_json run_buildings(const RunInputs& inputs, const RunSettings&
       s["resumed"] = "finished earlier";
       finished_summaries.push_back(s);
       continue;
+    }
+    if (from_photos) {  // photos + model or image boxes → detections (reads the cloud once more)
+      PhotoDetections pd = detections_from_photos(p->input);
+      p->detections = std::move(pd.detections);
+      p->photos = std::move(pd.report);
     }
     if (same) {
       for (const auto& c : ledger.components(p->input.id))
@@ -519,6 +532,7 @@ nlohmann::ordered_json run_buildings(const RunInputs& inputs, const RunSettings&
           }
           pj["ridge_check"] = ridge_check(p.input, lib, current, centre);
           if (p.input.truth) pj["accuracy"] = accuracy_against_truth(p.truth, current, mesh);
+          if (!p.photos.is_null()) pj["photos"] = photo_outputs(dir, p.input, p.photos, p.detections, p.truth, current, lib, mesh);
           const int W = 960, H = 720;
           std::vector<unsigned char> image;
           if (st.preview && cloud) image = render_preview(*cloud, current, mesh, W, H);
@@ -546,6 +560,7 @@ nlohmann::ordered_json run_buildings(const RunInputs& inputs, const RunSettings&
                                       {"placed", c.placed}, {"rejected", c.rejected}, {"skipped", c.skipped},
                                       {"ridge_ok", pj["ridge_check"]["ok"]}};
           if (pj.contains("accuracy")) s["accuracy"] = pj["accuracy"];
+          if (pj.contains("photos")) s["photos"] = pj["photos"];
           if (!r.b->error.empty()) s["error"] = r.b->error;
           lb.summary = s.dump();
           ledger.finish_building(lb);

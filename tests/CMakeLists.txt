@@ -24,3 +24,7 @@ if(TARGET buildings_test)
   find_package(OpenImageIO REQUIRED)
   target_link_libraries(buildings_test PRIVATE TinyGLTF::TinyGLTF OpenImageIO::OpenImageIO)
 endif()
+# The detector test crafts images and reads them back with OpenCV.
+if(TARGET detector_test)
+  target_link_libraries(detector_test PRIVATE jishou::opencv)
+endif()

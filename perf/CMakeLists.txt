@@ -10,3 +10,7 @@ foreach(src ${JISHOU_BENCHES})
   target_compile_definitions(${name} PRIVATE JISHOU_SHARED_DIR_DEFAULT="${PROJECT_SOURCE_DIR}/../shared")
   jishou_warnings(${name})
 endforeach()
+# The detector benchmark runs the YOLO network (OpenCV dnn) on generated images.
+if(TARGET detector_bench)
+  target_link_libraries(detector_bench PRIVATE jishou::detection jishou::opencv)
+endif()

@@ -11,13 +11,14 @@ find_package(tinyobjloader QUIET)
 find_package(TinyGLTF QUIET)
 
 set(root ${PROJECT_SOURCE_DIR})
-# The reader and parser sources (file readers, component codes, catalogue.json), by glob.
+# The reader and parser sources (file readers, component codes, catalogue.json, Darknet cfgs), by glob.
 file(GLOB reader_sources CONFIGURE_DEPENDS
   ${root}/library/ply.cpp ${root}/library/mesh_io*.cpp ${root}/library/mesh.cpp
   ${root}/library/atomic_file.cpp ${root}/library/log.cpp ${root}/library/random.cpp
   ${root}/library/codes.cpp ${root}/library/code_tables.cpp ${root}/library/catalogue*.cpp
   ${root}/library/sha256.cpp ${root}/library/text_scan.cpp
-  ${root}/engine/cloud.cpp ${root}/engine/cloud_io*.cpp)
+  ${root}/engine/cloud.cpp ${root}/engine/cloud_io*.cpp
+  ${root}/detection/darknet_cfg.cpp)
 
 set(sanitizers -fsanitize=address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer -g)
 add_library(jishou_fuzz_readers STATIC ${reader_sources})

@@ -134,17 +134,26 @@ class Options {
   const std::string& source_;
 };
 
-std::vector<CfgSection> parse_sections(std::string_view text, const std::string& source) {
-  std::vector<CfgSection> sections;
+// Calls f(line number from 1, line without its '\n', whether a '\n' ended it) for each line.
+template <typename F>
+void for_each_line(std::string_view text, F&& f) {
   int line_no = 0;
   std::size_t pos = 0;
   while (pos < text.size()) {
     const std::size_t nl = text.find('\n', pos);
-    const std::string_view raw = text.substr(pos, nl == std::string_view::npos ? std::string_view::npos : nl - pos);
-    pos = nl == std::string_view::npos ? text.size() : nl + 1;
-    ++line_no;
+    const bool ended = nl != std::string_view::npos;
+    f(++line_no, text.substr(pos, ended ? nl - pos : std::string_view::npos), ended);
+    pos = ended ? nl + 1 : text.size();
+  }
+}
+
+std::vector<CfgSection> parse_sections(std::string_view text, const std::string& source) {
+  std::vector<CfgSection> sections;
+  int last_line = 0;
+  for_each_line(text, [&](int line_no, std::string_view raw, bool) {
+    last_line = line_no;
     const std::string line = squeeze(raw);
-    if (line.empty() || line[0] == '#' || line[0] == ';') continue;
+    if (line.empty() || line[0] == '#' || line[0] == ';') return;
     if (line[0] == '[') {
       if (line.back() != ']' || line.size() < 3)
         fail(source, line_no, fmt::format("malformed section header '{}' (expected [name])", text::printable(line)));
@@ -161,7 +170,7 @@ std::vector<CfgSection> parse_sections(std::string_view text, const std::string&
       if (s.type != "net" && sections.empty())
         fail(source, line_no, fmt::format("missing [net]: the first section is [{}]", s.type));
       sections.push_back(std::move(s));
-      continue;
+      return;
     }
     const std::size_t eq = line.find('=');
     if (eq == std::string::npos)
@@ -175,8 +184,8 @@ std::vector<CfgSection> parse_sections(std::string_view text, const std::string&
         fail(source, line_no, fmt::format("'{}' is repeated in [{}] (first on line {})", o.key, sections.back().type,
                                           prev.line));
     sections.back().options.push_back(std::move(o));
-  }
-  if (sections.empty()) fail(source, std::max(line_no, 1), "missing [net]: the file has no sections");
+  });
+  if (sections.empty()) fail(source, std::max(last_line, 1), "missing [net]: the file has no sections");
   return sections;
 }
 
@@ -375,16 +384,11 @@ std::string retarget_darknet_cfg(std::string_view text, const std::string& sourc
     replace[copts.find("filters")->line] = fmt::format("filters={}", int(head.anchors.size()) * (classes + coords + 1));
   }
   std::string out;
-  int line_no = 0;
-  std::size_t pos = 0;
-  while (pos < text.size()) {
-    const std::size_t nl = text.find('\n', pos);
-    const std::string_view line = text.substr(pos, nl == std::string_view::npos ? std::string_view::npos : nl - pos);
-    pos = nl == std::string_view::npos ? text.size() : nl + 1;
-    const auto it = replace.find(++line_no);
+  for_each_line(text, [&](int line_no, std::string_view line, bool ended) {
+    const auto it = replace.find(line_no);
     out += it != replace.end() ? std::string_view(it->second) : line;
-    if (nl != std::string_view::npos) out += '\n';
-  }
+    if (ended) out += '\n';
+  });
   return out;
 }
 

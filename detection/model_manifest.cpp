@@ -7,6 +7,7 @@
 #include <cmath>
 #include <nlohmann/json.hpp>
 #include <set>
+#include <sstream>
 
 #include "library/atomic_file.hpp"
 #include "library/catalogue.hpp"
@@ -76,16 +77,11 @@ std::vector<std::string> detector_labels(const std::vector<std::string>& names, 
 }
 
 std::vector<std::string> read_class_file(const fs::path& file) {
-  const std::string text = read_file(file);
+  std::istringstream in(read_file(file));
   std::vector<std::string> out;
   std::set<std::string> seen;
   int line_no = 0;
-  std::size_t pos = 0;
-  while (pos < text.size()) {
-    const std::size_t nl = text.find('\n', pos);
-    const std::string_view line =
-        std::string_view(text).substr(pos, nl == std::string::npos ? std::string::npos : nl - pos);
-    pos = nl == std::string::npos ? text.size() : nl + 1;
+  for (std::string line; std::getline(in, line);) {
     ++line_no;
     const auto words = text::split_words(line);
     if (words.empty() || words[0].front() == '#') continue;

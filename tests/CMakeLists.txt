@@ -28,3 +28,7 @@ endif()
 if(TARGET cameras_test)
   target_link_libraries(cameras_test PRIVATE OpenImageIO::OpenImageIO)
 endif()
+# The detector test crafts images and reads them back with OpenCV.
+if(TARGET detector_test)
+  target_link_libraries(detector_test PRIVATE jishou::opencv)
+endif()

@@ -132,6 +132,17 @@ long long Ledger::begin_run(const std::string& command, const std::string& confi
   return sqlite3_last_insert_rowid(db_);
 }
 
+long long Ledger::add_run(const LedgerRun& r) {
+  Stmt s(db_, file_,
+         "INSERT INTO runs(id, started, finished, status, command, config_hash, threads, resumed) "
+         "VALUES(?, ?, ?, ?, ?, ?, ?, ?)");
+  if (r.id > 0) s.bind(1, r.id);  // unbound: NULL, a new id
+  s.bind(2, r.started);
+  if (r.finished > 0) s.bind(3, r.finished);
+  s.bind(4, r.status).bind(5, r.command).bind(6, r.config_hash).bind(7, r.threads).bind(8, r.resumed ? 1 : 0).step();
+  return sqlite3_last_insert_rowid(db_);
+}
+
 void Ledger::end_run(long long run_id, const std::string& status) {
   Stmt s(db_, file_, "UPDATE runs SET finished = ?, status = ? WHERE id = ?");
   s.bind(1, now_s()).bind(2, status).bind(3, run_id).step();

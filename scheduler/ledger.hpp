@@ -54,6 +54,8 @@ class Ledger {
   static bool exists(const std::filesystem::path& out_dir);
 
   long long begin_run(const std::string& command, const std::string& config_hash, int threads, bool resumed);
+  // Inserts a run recorded elsewhere (a cluster task's file); `r.id` when non-zero, else a new id.
+  long long add_run(const LedgerRun& r);
   void end_run(long long run_id, const std::string& status);
 
   std::optional<LedgerBuilding> building(const std::string& id) const;

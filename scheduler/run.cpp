@@ -309,7 +309,8 @@ Counts count(const std::vector<ComponentOutcome>& comps) {
 nlohmann::ordered_json run_buildings(const RunInputs& inputs, const RunSettings& st) {
   const auto t_run = Clock::now();
   const int threads = st.threads > 0 ? st.threads : granted_cpus();
-  if (Ledger::exists(st.out) && !st.resume)
+  const fs::path ledger_dir = st.ledger_dir.empty() ? st.out : st.ledger_dir;
+  if (Ledger::exists(ledger_dir) && !st.resume)
     throw UsageError(fmt::format("{} already holds a run ledger ({}); give --resume to continue it, or a new --out",
                                  st.out.string(), kLedgerFile));
   const Library lib = open_library(st.library);
@@ -324,7 +325,7 @@ nlohmann::ordered_json run_buildings(const RunInputs& inputs, const RunSettings&
                                 {"preview", st.preview},
                                 {"library", sha256_file_hex(lib.dir / kCatalogueFile)}};
   const std::string config_hash = sha256_hex(cfg.dump());
-  Ledger ledger(st.out, true);
+  Ledger ledger(ledger_dir, true);
   const long long run_id = ledger.begin_run(st.command, config_hash, threads, st.resume);
 
   // Plan: every building, what is already finished, global sequence numbers.

@@ -31,6 +31,7 @@ struct RunProgress {
 
 struct RunSettings {
   std::filesystem::path out;
+  std::filesystem::path ledger_dir;  // where ledger.sqlite lives; empty: `out` (a cluster task: node-local scratch)
   std::optional<std::filesystem::path> library;  // default: the starter library
   int threads = 0;                 // 0 = granted_cpus()
   bool resume = false;             // continue the ledger in `out`

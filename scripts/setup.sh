@@ -11,6 +11,7 @@ PKGS=(
   libsqlite3-dev sqlite3 libtinygltf-dev libtinyobjloader-dev libssl-dev
   libgtest-dev libgmock-dev googletest libbenchmark-dev
   clang libclang-rt-14-dev
+  slurm-wlm munge
 )
 missing=()
 for p in "${PKGS[@]}"; do

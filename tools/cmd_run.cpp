@@ -9,7 +9,9 @@
 
 #include "library/error.hpp"
 #include "library/log.hpp"
+#include "scheduler/cluster_run.hpp"
 #include "scheduler/run.hpp"
+#include "tools/cluster_report.hpp"
 #include "tools/command_registry.hpp"
 
 namespace jishou::cli {
@@ -24,7 +26,7 @@ extern "C" void on_signal(int sig) {
 }
 
 struct RunOptions {
-  std::string input, out, library;
+  std::string input, out, library, shard;
   int threads = 0, buildings_in_flight = 2, components_in_flight = 0;
   std::uint64_t seed = 1;
   bool resume = false, json = false, no_preview = false;
@@ -64,10 +66,18 @@ void run(const RunOptions& o, int& exit_code, const std::string& command) {
   };
   std::signal(SIGINT, on_signal);
   std::signal(SIGTERM, on_signal);
-  const RunInputs inputs = resolve_run_inputs(o.input);
-  const nlohmann::ordered_json s = run_buildings(inputs, st);
+  std::signal(SIGUSR1, on_signal);  // Slurm's warning before the time limit (--signal=B:USR1@120)
+  nlohmann::ordered_json s;
+  if (!o.shard.empty()) {  // a cluster task: its shard of DIR's plan, results in DIR/cluster/task-I.json
+    const ShardRunResult r = run_shard(o.input, st, parse_shard(o.shard));
+    s = r.summary;
+    exit_code = r.exit_code;
+  } else {
+    s = run_buildings(resolve_run_inputs(o.input), st);
+  }
   std::signal(SIGINT, SIG_DFL);
   std::signal(SIGTERM, SIG_DFL);
+  std::signal(SIGUSR1, SIG_DFL);
   if (o.json) {
     std::cout << s.dump(1) << "\n";
   } else {
@@ -83,13 +93,20 @@ void run(const RunOptions& o, int& exit_code, const std::string& command) {
                                a["false_placements"].get<int>(), a["missed"].get<int>());
     }
   }
-  if (s["status"] == "cancelled") {
+  if (s["status"] == "cancelled" && !o.shard.empty()) {
+    log_warn("task cancelled{}; its results are in the task file, exit {} (run it again to continue)",
+             g_signal ? fmt::format(" by signal {}", g_signal.load()) : "", exit_code);
+  } else if (s["status"] == "cancelled") {
     log_warn("run cancelled{}; continue it with --resume", g_signal ? fmt::format(" by signal {}", g_signal.load()) : "");
     exit_code = 128 + (g_signal ? g_signal.load() : SIGINT);
   }
 }
 
 void status(const std::string& dir, bool json) {
+  if (is_cluster_run(dir)) {  // tasks pending, running, done, failed (from the task files and squeue)
+    print_cluster_status(dir, json);
+    return;
+  }
   const nlohmann::ordered_json s = run_status(dir);
   if (json) {
     std::cout << s.dump(1) << "\n";
@@ -128,18 +145,20 @@ void setup(CLI::App& app, int& exit_code) {
   sub->add_option("--components-in-flight", o->components_in_flight, "Components registering at once (default 2 × threads)")
       ->check(CLI::Range(1, 4096));
   sub->add_flag("--no-preview", o->no_preview, "Do not render preview.png");
+  sub->add_option("--shard", o->shard, "I/N: run shard I of the cluster plan in OUT (a Slurm array task; see jishou submit)");
   sub->footer(example("jishou run taihemen --out results   (after: jishou synth --preset taihemen --out taihemen)\n  "
                       "jishou run site/complex.toml --out results --threads 2 --json"));
   std::string command = "jishou run";
   sub->callback([o, &exit_code, sub] {
-    std::string cmd = "jishou run " + o->input + " --out " + o->out + (o->resume ? " --resume" : "");
+    std::string cmd = "jishou run " + o->input + " --out " + o->out + (o->resume ? " --resume" : "") +
+                      (o->shard.empty() ? "" : " --shard " + o->shard);
     (void)sub;
     run(*o, exit_code, cmd);
   });
 
   auto dir = std::make_shared<std::string>();
   auto json = std::make_shared<bool>(false);
-  auto* st = app.add_subcommand("status", "Summarise a run folder from its ledger");
+  auto* st = app.add_subcommand("status", "Summarise a run folder from its ledger (a cluster run: its tasks)");
   st->add_option("dir", *dir, "The --out folder of a run")->required();
   st->add_flag("--json", *json, "Print as JSON");
   st->footer(example("jishou status results"));

@@ -221,7 +221,8 @@ void submit_commands(const fs::path& out, SubmitResult& res, const std::vector<A
     const ProcessResult r = run_process(res.commands[i], 120);
     if (!r.started) throw TemporaryFailure(fmt::format("cannot submit: {} (is Slurm installed here?)", r.err));
     if (r.exit_code != 0)
-      throw TemporaryFailure(fmt::format("sbatch exited {}: {}", r.exit_code, r.err.empty() ? r.out : r.err));
+      throw TemporaryFailure(fmt::format("sbatch exited {}: {}{}", r.exit_code, r.err.empty() ? r.out : r.err,
+                                         i > 0 ? " (the tasks not submitted: jishou submit --resubmit-failed)" : ""));
     const std::string id = parse_sbatch_job_id(r.out);
     res.job_ids.push_back(id);
     jobs["submissions"].push_back({{"job", id},
@@ -249,7 +250,8 @@ std::string hostname() {
 const char* task_state(const std::optional<ojson>& task, const QueueSnapshot& q, bool submitted,
                        const std::string& slurm_state) {
   if (task && task->value("status", "") == "done") return "done";
-  if (!q.ok || !submitted) return task && task->value("status", "") == "failed" ? "failed" : "unknown";
+  if (!q.ok) return task && task->value("status", "") == "failed" ? "failed" : "unknown";
+  if (!submitted) return "failed";  // never accepted by sbatch (a submission cut short): submit it again
   if (slurm_state_active(slurm_state)) {
     if (slurm_state == "RUNNING" || slurm_state == "COMPLETING" || slurm_state == "CONFIGURING" ||
         slurm_state == "SIGNALING" || slurm_state == "STAGE_OUT")

@@ -319,12 +319,22 @@ TEST(Submit, PlansWritesAndSubmitsSplitAtMaxArraySize) {
   EXPECT_EQ(run_cli("submit '" + manifest.string() + "' --out \"" + out.string() + "\"").exit_code, 2);
   EXPECT_EQ(run_cli("submit '" + manifest.string() + "' --out '" + (t / "a%jb").string() + "'").exit_code, 2);
   EXPECT_EQ(run_cli("submit --out x").exit_code, 2);  // no manifest
-  // Without sbatch: exit 75, named.
-  test::FakeBin none(t / "bin2");
-  test::ScopedEnv path({{"PATH", (t / "bin2").string() + ":/usr/bin:/bin"}});
-  const auto nos = run_cli("submit '" + manifest.string() + "' --out '" + (t / "o2").string() + "'");
-  EXPECT_EQ(nos.exit_code, 75) << nos.err;
-  EXPECT_NE(nos.err.find("sbatch"), std::string::npos) << nos.err;
+  {  // Without Slurm's commands on PATH: exit 75, saying so.
+    fs::create_directories(t / "empty");
+    test::ScopedEnv path({{"PATH", (t / "empty").string()}});
+    const auto nos = run_cli("submit '" + manifest.string() + "' --out '" + (t / "o2").string() + "'");
+    EXPECT_EQ(nos.exit_code, 75) << nos.err;
+    EXPECT_NE(nos.err.find("cannot run sbatch"), std::string::npos) << nos.err;
+  }
+  // That submission was cut short (plan written, no job accepted): every shard counts as failed and
+  // --resubmit-failed submits them all, split at MaxArraySize 2.
+  bin.add("squeue", "exit 0\n");
+  EXPECT_EQ(cluster_status(t / "o2")["summary"]["failed"], 5);
+  const auto again = run_cli("submit --resubmit-failed '" + (t / "o2").string() + "'");
+  ASSERT_EQ(again.exit_code, 0) << again.err;
+  EXPECT_EQ(again.out, "502\n503\n504\n");
+  EXPECT_EQ(nul_split(read_file(t / "calls" / "call4"))[1], "--array=0");
+  EXPECT_EQ(nul_split(read_file(t / "calls" / "call4")).back(), "4");
 }
 
 // A task file as a task writes it: `rows` component rows per building, each building done or pending.

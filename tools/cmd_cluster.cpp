@@ -2,6 +2,7 @@
 // (the task files into the run's ledger and summary).
 #include <fmt/format.h>
 
+#include <filesystem>
 #include <iostream>
 #include <nlohmann/json.hpp>
 
@@ -91,17 +92,32 @@ void setup(CLI::App& app, int&) {
   sub->add_flag("--json", o->json, "Print the submission as JSON");
   // Options of every task's `jishou run` (forwarded only when given, so run's defaults stay in one place).
   struct Forward {
+    Forward(const char* f, CLI::Validator c, bool is_a_flag = false) : flag(f), check(std::move(c)), is_flag(is_a_flag) {}
     const char* flag;
+    CLI::Validator check;
+    bool is_flag = false;
     std::string value;
-    bool is_flag = false, on = false;
+    bool on = false;
     CLI::Option* opt = nullptr;
   };
   auto fwd = std::make_shared<std::vector<Forward>>(std::vector<Forward>{  // not resized: options keep pointers
-      {"--library", {}}, {"--seed", {}}, {"--threshold", {}}, {"--top-n", {}}, {"--buildings-in-flight", {}},
-      {"--components-in-flight", {}}, {"--no-preview", {}, true}});
+      {"--library", CLI::ExistingDirectory},
+      {"--seed", CLI::Validator(
+                     [](std::string& v) {
+                       return !v.empty() && v.size() < 20 && v.find_first_not_of("0123456789") == std::string::npos
+                                  ? std::string()
+                                  : "an unsigned integer";
+                     },
+                     "UINT")},
+      {"--threshold", CLI::Range(0.0, 1.0)},
+      {"--top-n", CLI::Range(1, 20)},
+      {"--buildings-in-flight", CLI::Range(1, 64)},
+      {"--components-in-flight", CLI::Range(1, 4096)},
+      {"--no-preview", CLI::Validator(), true}});
   for (auto& f : *fwd) {
-    if (f.is_flag) f.opt = sub->add_flag(f.flag, f.on, "Passed to every task's jishou run");
-    else f.opt = sub->add_option(f.flag, f.value, "Passed to every task's jishou run");
+    const std::string what = fmt::format("As jishou run {}, for every task", f.flag);
+    if (f.is_flag) f.opt = sub->add_flag(f.flag, f.on, what);
+    else f.opt = sub->add_option(f.flag, f.value, what)->check(f.check);
     f.opt->excludes("--resubmit-failed");
   }
   cpus->excludes("--resubmit-failed");
@@ -129,7 +145,9 @@ void setup(CLI::App& app, int&) {
     for (const auto& f : *fwd) {
       if (f.opt->count() == 0) continue;
       s.run_flags.push_back(f.flag);
-      if (!f.is_flag) s.run_flags.push_back(f.value);
+      if (f.is_flag) continue;
+      // The tasks start in sbatch's working folder: paths go absolute.
+      s.run_flags.push_back(std::string(f.flag) == "--library" ? std::filesystem::absolute(f.value).string() : f.value);
     }
     print_submit(submit_cluster_run(s), *o);
   });

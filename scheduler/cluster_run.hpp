@@ -100,7 +100,4 @@ nlohmann::ordered_json cluster_status(const std::filesystem::path& out);
 // tasks) and returns it.
 nlohmann::ordered_json gather_cluster_run(const std::filesystem::path& out);
 
-// Totals of per-building summaries (placed, rejected, skipped, components and the accuracy sums).
-nlohmann::ordered_json complex_totals(const std::vector<nlohmann::ordered_json>& per_building);
-
 }  // namespace jishou

@@ -26,6 +26,7 @@
 #include "library/starter_library.hpp"
 #include "scheduler/ledger.hpp"
 #include "scheduler/outputs.hpp"
+#include "scheduler/summary.hpp"
 
 namespace jishou {
 namespace fs = std::filesystem;
@@ -582,44 +583,23 @@ nlohmann::ordered_json run_buildings(const RunInputs& inputs, const RunSettings&
   out["threads"] = threads;
   const double secs = since(t_run);
   out["seconds"] = secs;
-  int placed = 0, rejected = 0, skipped = 0, within = 0, truth_n = 0, misplaced = 0, missed = 0, false_pl = 0;
-  bool any_truth = false;
   std::vector<nlohmann::ordered_json> all = finished_summaries;
   all.insert(all.end(), summaries.begin(), summaries.end());
   std::sort(all.begin(), all.end(), [](const auto& a, const auto& b) {
     return a.value("building", std::string()) < b.value("building", std::string());
   });
-  for (const auto& s : all) {
-    placed += s.value("placed", 0);
-    rejected += s.value("rejected", 0);
-    skipped += s.value("skipped", 0);
-    if (s.contains("accuracy")) {
-      any_truth = true;
-      const auto& a = s["accuracy"];
-      truth_n += a.value("truth_components", 0);
-      within += a.value("placed_within_lod300", 0);
-      misplaced += a.value("misplaced", 0);
-      missed += a.value("missed", 0);
-      false_pl += a.value("false_placements", 0);
-    }
-  }
+  const nlohmann::ordered_json totals = complex_totals(all);
   out["buildings"] = all.size();
   out["buildings_run"] = summaries.size();
-  out["components"] = placed + rejected + skipped;
+  out["components"] = totals["components"];
   out["components_computed"] = rows_written;
-  out["placed"] = placed;
-  out["rejected"] = rejected;
-  out["skipped"] = skipped;
+  out["placed"] = totals["placed"];
+  out["rejected"] = totals["rejected"];
+  out["skipped"] = totals["skipped"];
   out["components_per_second"] = secs > 0 ? double(progress.components_done) / secs : 0.0;
   out["component_seconds_mean"] = rows_written ? component_seconds / double(rows_written) : 0.0;
   out["template_models"] = store.models();
-  if (any_truth)
-    out["accuracy"] = {{"truth_components", truth_n},
-                       {"placed_within_lod300", within},
-                       {"fraction_within_lod300", truth_n ? double(within) / truth_n : 0.0},
-                       {"misplaced", misplaced},
-                       {"false_placements", false_pl},
-                       {"missed", missed}};
+  if (totals.contains("accuracy")) out["accuracy"] = totals["accuracy"];
   out["per_building"] = all;
   return out;
 }

@@ -91,18 +91,18 @@ int main() {
               t_local, components, t_local / components, threads, core_s_per_component);
   std::printf("submit (no sbatch): %.4f s   gather: %.4f s\n", t_submit, t_gather);
   std::printf("overhead (submit + gather) / local run: %.3f %%  (goal < 5 %%)\n", 100 * (t_submit + t_gather) / t_local);
-  std::printf("tasks run in turn: %.2f s (%.1f %% over the local run: per-task library, template models, task files); "
-              "slowest task %.2f s = the wall time with %d nodes\n",
-              t_tasks, 100 * (t_tasks / t_local - 1), t_task_max, shards);
-  // Paper estimate for 1,000 buildings of the same mix, on 32-core nodes at the measured cost
-  // (assumes the per-core cost holds at 32 threads; the oneTBB graph scaled 1 → 2 threads here).
+  std::printf("tasks run in turn: %.2f s = %.2f x the local run (same work; on a shared machine the load differs "
+              "between the two); slowest task %.2f s = the wall time with %d nodes\n",
+              t_tasks, t_tasks / t_local, t_task_max, shards);
+  // Paper estimate for 1,000 buildings of the same mix, on 32-core nodes at the measured cost per
+  // core (assumes it holds at 32 threads per node, as it did from 1 to 2 threads here).
   const double per_building = double(components) / n;
   const double comps_1000 = 1000 * per_building;
   const double core_hours = comps_1000 * core_s_per_component / 3600;
   const double node_hours = core_hours / 32;
-  std::printf("1,000 buildings ≈ %.0f components ≈ %.1f core-hours ≈ %.1f node-hours on 32-core nodes: "
-              "%.1f nodes for an 8-hour night\n",
-              comps_1000, core_hours, node_hours, node_hours / 8);
+  std::printf("1,000 buildings ≈ %.0f components ≈ %.1f core-hours ≈ %.2f node-hours on 32-core nodes "
+              "(one node: %.0f min; 10 nodes: %.0f min)\n",
+              comps_1000, core_hours, node_hours, node_hours * 60, node_hours * 6);
   fs::remove_all(root);
   return 0;
 }

@@ -182,6 +182,10 @@ TEST(RealSlurm, ArrayWithRequeueAndKillThenResubmitEqualsALocalRun) {
   LocalSlurm slurm(t / "slurm");
   if (!slurm.error.empty()) GTEST_SKIP() << "no Slurm here, skipped: " << slurm.error;
   const auto t0 = std::chrono::steady_clock::now();
+  // The tasks' node-local scratch (TMPDIR, kept in the jobs' environment) inside the test's folder:
+  // the killed task cannot clean its own up.
+  fs::create_directories(t / "scratch");
+  test::ScopedEnv scratch({{"TMPDIR", (t / "scratch").string()}});
   test::SmallComplex site(t / "site", 3, 5);
   const fs::path out = t / "cluster out 'q'";  // a space and a quote all the way through sbatch
   std::vector<std::string> jobs;
@@ -259,6 +263,10 @@ TEST(RealSlurm, ArrayWithRequeueAndKillThenResubmitEqualsALocalRun) {
   const int total0 = a0["summary"]["components"];
   EXPECT_EQ(a0["attempts"][0]["components_computed"].get<int>() + a0["attempts"][1]["components_computed"].get<int>(), total0);
   EXPECT_LT(a0["attempts"][1]["components_computed"].get<int>(), total0);
+  // The scratch folder of the killed attempt is left (a real site's job_container/tmpfs clears it).
+  std::size_t left = 0;
+  for (const auto& e : fs::directory_iterator(t / "scratch")) left += e.path().filename().string().rfind("jishou-job", 0) == 0;
+  EXPECT_EQ(left, 1u);
   // Task 1: killed (no finish recorded), then resubmitted as another job; the flushed rows were kept.
   const auto a1 = json::parse(read_file(task_file(out, 1)));
   ASSERT_EQ(a1["attempts"].size(), 2u);

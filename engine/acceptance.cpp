@@ -58,14 +58,14 @@ RuleOutcome apply_confidence_rule(std::vector<Candidate> candidates, const Confi
   }
   const std::size_t n = seen.size();
   std::vector<std::string> reasons;
-  double best_rms = INFINITY;
+  double best_score = INFINITY;
   bool kept = false;
   for (std::size_t i : order) {
     const TypeFit f = fit(candidates[i].code);
     out.tried.push_back(candidates[i].code);
     reasons.push_back(fmt::format("{}: {}", candidates[i].code, f.verdict.reason));
-    if (f.verdict.status == FitStatus::accepted && f.rms_m < best_rms) {
-      best_rms = f.rms_m;
+    if (f.verdict.status == FitStatus::accepted && f.score < best_score) {
+      best_score = f.score;
       out.code = candidates[i].code;
       out.fit_index = out.tried.size() - 1;
       kept = true;

@@ -53,13 +53,13 @@ struct RuleOutcome {
   std::string reason;                    // why kept / why skipped
 };
 
-// Applies the rule: `fit(code)` registers one code and returns (verdict, rms). Types ranked by
-// their best confidence (ties by code). High confidence → that type (every code of it); low →
-// the top n types (every code of them); keep the passing code with the lowest rms; no candidate
-// or none passing → skipped with the reason.
+// Applies the rule: `fit(code)` registers one code and returns its verdict and score. Types
+// ranked by their best confidence (ties by code). High confidence → that type (every code of it);
+// low → the top n types (every code of them); keep the passing code with the lowest score; no
+// candidate or none passing → skipped with the reason.
 struct TypeFit {
   Verdict verdict;
-  double rms_m = 0;
+  double score = 0;  // lower is better, comparable across the codes fitted to one crop (the run: 1 − coverage)
 };
 RuleOutcome apply_confidence_rule(std::vector<Candidate> candidates, const ConfidenceRuleSettings& settings,
                                   const std::function<TypeFit(const std::string& code)>& fit);

@@ -3,4 +3,4 @@
 find_package(OpenImageIO REQUIRED)
 jishou_add_room(scheduler)
 target_link_libraries(jishou_scheduler ${JISHOU_ROOM_SCOPE} jishou::detection jishou::engine
-  PRIVATE PkgConfig::TOMLPP SQLite::SQLite3 OpenImageIO::OpenImageIO embree TBB::tbb)
+  PRIVATE PkgConfig::TOMLPP SQLite::SQLite3 OpenImageIO::OpenImageIO jishou::opencv embree TBB::tbb)

@@ -6,6 +6,7 @@
 #include <map>
 #include <set>
 
+#include "detection/detector.hpp"
 #include "detection/image_box_io.hpp"
 #include "engine/cloud_io.hpp"
 #include "library/atomic_file.hpp"
@@ -65,11 +66,14 @@ std::string detection_source(const BuildingInput& b) {
 }
 
 ImageBoxes detect_images(const fs::path& model_manifest, const fs::path& images_dir, const CameraSet& cameras) {
-  (void)images_dir;
-  (void)cameras;
-  throw UsageError(fmt::format("{}: the YOLOv3 detector is not available in this build; give the building image boxes "
-                               "instead (building.toml key 'image_boxes', e.g. from `jishou detect` on another machine)",
-                               model_manifest.string()));
+  Detector detector = Detector::from_manifest(model_manifest);
+  ImageBoxes all;
+  all.classes = detector.classes();
+  for (const ImagePose& im : cameras.images) {
+    ImageBoxes one = detector.detect_file(images_dir / im.name, im.name);
+    for (auto& box : one.boxes) all.boxes.push_back(std::move(box));
+  }
+  return all;
 }
 
 PhotoDetections detections_from_photos(const BuildingInput& b, const PhotoRegionSettings& st) {

@@ -21,9 +21,8 @@ namespace jishou {
 // Which source a building's detections come from: "photos+model", "photos+image_boxes" or "3d".
 std::string detection_source(const BuildingInput& b);
 
-// The model path: the YOLOv3 detector (detection/detector.hpp, `Detector(const ModelManifest&)`,
-// `detect(image file) → ImageBoxes`) run on every photo the poses name. Until the detector is in
-// the build this throws UsageError saying so.
+// The model path: the YOLOv3 detector of the manifest (detection/detector.hpp) run on every photo
+// the poses name, boxes concatenated in the poses' order (errors name the manifest or the photo).
 ImageBoxes detect_images(const std::filesystem::path& model_manifest, const std::filesystem::path& images_dir,
                          const CameraSet& cameras);
 

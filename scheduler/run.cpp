@@ -265,7 +265,9 @@ ComponentOutcome register_component(const BuildingState& b, int index, const Run
       }
     }
     results[code] = r;
-    return {{r.status, r.reason}, r.quality.rms_m};
+    // Among passing types, the one whose template surface the scan supports best: a smaller
+    // template sitting inside a bigger component has the lower RMS but leaves its own parts bare.
+    return {{r.status, r.reason}, 1.0 - r.quality.coverage};
   };
   const RuleOutcome ro = apply_confidence_rule(cands, st.rule, fit);
   o.tried = ro.tried;
@@ -278,7 +280,7 @@ ComponentOutcome register_component(const BuildingState& b, int index, const Run
   } else {
     for (const auto& code : ro.tried) {
       const RegistrationResult& r = results.at(code);
-      if (r.has_pose && (!chosen || r.quality.rms_m < chosen->quality.rms_m)) {
+      if (r.has_pose && (!chosen || r.quality.coverage > chosen->quality.coverage)) {
         chosen = &r;
         o.code = code;
       }

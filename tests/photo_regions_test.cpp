@@ -230,14 +230,14 @@ TEST(PhotoRegions, DeterministicAtAnyThreadCountAndUnknownImagesRefused) {
 }
 
 TEST(FusedConfidenceRule, VariantsOfOneTypeAreOneType) {
-  // A fused "chuishou" at 0.77 stands for two template variants; a noise alternative fits better.
+  // A fused "chuishou" at 0.77 stands for two template variants; a noise alternative scores better.
   const std::vector<Candidate> c = {{"DGRDECS01", 0.77, "chuishou"}, {"DGRDECS02", 0.77, "chuishou"},
                                     {"DGRDEZS01", 0.12, "xianren"}, {"DGRDEZS02", 0.1, "long"}};
   std::vector<std::string> calls;
   auto fit = [&](const std::string& code) {
     calls.push_back(code);
-    const double rms = code == "DGRDECS01" ? 0.010 : code == "DGRDECS02" ? 0.008 : 0.005;
-    return TypeFit{{FitStatus::accepted, "ok"}, rms};
+    const double score = code == "DGRDECS01" ? 1e-4 : code == "DGRDECS02" ? 8e-5 : 5e-5;
+    return TypeFit{{FitStatus::accepted, "ok"}, score};
   };
   RuleOutcome r = apply_confidence_rule(c, {}, fit);  // threshold 0.5: high → that type, both variants
   EXPECT_EQ(r.tried, (std::vector<std::string>{"DGRDECS01", "DGRDECS02"}));
@@ -246,7 +246,7 @@ TEST(FusedConfidenceRule, VariantsOfOneTypeAreOneType) {
   EXPECT_EQ(r.status, FitStatus::accepted);
   calls.clear();
   ConfidenceRuleSettings low;
-  low.threshold = 0.9;  // low → the top three types, all their codes; the lowest passing rms
+  low.threshold = 0.9;  // low → the top three types, all their codes; the lowest passing score
   r = apply_confidence_rule(c, low, fit);
   EXPECT_EQ(r.tried, (std::vector<std::string>{"DGRDECS01", "DGRDECS02", "DGRDEZS01", "DGRDEZS02"}));
   EXPECT_EQ(r.code, "DGRDEZS01");

@@ -8,10 +8,13 @@
 #include <nlohmann/json.hpp>
 
 #include "detection/cameras.hpp"
+#include "detection/darknet_cfg.hpp"
 #include "detection/image_box_io.hpp"
 #include "library/atomic_file.hpp"
+#include "library/catalogue.hpp"
 #include "library/starter_library.hpp"
 #include "scheduler/building_input.hpp"
+#include "scheduler/photo_input.hpp"
 #include "test_support.hpp"
 
 namespace jishou {
@@ -144,6 +147,33 @@ TEST_F(Photos, RunTakesThePhotoPathAndMeetsTheGoals) {
   EXPECT_EQ(summary_["status"], "finished");
 }
 
+// photos + model: the YOLOv3 detector runs on every photo the poses name (a tiny 14-class
+// network with fixture weights: its boxes are meaningless, so this checks the path, not the goals).
+TEST_F(Photos, ModelPathRunsTheDetectorOnEveryPhoto) {
+  TempDir t;
+  fs::copy(building(), t / "b", fs::copy_options::recursive);
+  const std::string cfg = "[net]\nwidth=64\nheight=64\nchannels=3\n\n[convolutional]\nbatch_normalize=1\nfilters=8\n"
+                          "size=3\nstride=2\npad=1\nactivation=leaky\n\n[maxpool]\nsize=2\nstride=2\n\n[convolutional]\n"
+                          "size=1\nstride=1\npad=1\nfilters=57\nactivation=linear\n\n[yolo]\nmask=0,1,2\n"
+                          "anchors=10,14,23,27,37,58\nclasses=14\nnum=3\n";
+  test::write_bytes(t / "b" / "tiny.cfg", cfg);
+  write_darknet_fixture_weights(parse_darknet_cfg(cfg, "tiny.cfg"), t / "b" / "tiny.weights");
+  nlohmann::json m = {{"name", "tiny"}, {"cfg", "tiny.cfg"}, {"weights", "tiny.weights"}, {"classes", nlohmann::json::array()},
+                      {"conf_threshold", 0.95}};
+  for (const auto& c : detector_classes()) m["classes"].push_back(c.label);
+  test::write_bytes(t / "b" / "model.json", m.dump());
+  // A model takes precedence over the building's image boxes.
+  test::write_bytes(t / "b" / "building.toml", read_file(t / "b" / "building.toml") + "model = \"model.json\"\n");
+  const auto r = run_cli("run '" + (t / "b").string() + "' --out '" + (t / "out").string() + "' --json");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const auto pd = nlohmann::json::parse(read_file(t / "out" / "b" / "photo_detections.json"));
+  EXPECT_EQ(pd["source"], "photos+model") << pd.dump().substr(0, 400);
+  // The same boxes as `jishou detect` gives on the photos with that manifest.
+  const CameraSet cams = read_cameras(t / "b" / "sparse", t / "b" / "images");
+  const ImageBoxes direct = detect_images(t / "b" / "model.json", t / "b" / "images", cams);
+  EXPECT_EQ(pd["boxes"].get<std::size_t>(), direct.boxes.size()) << pd.dump().substr(0, 400);
+}
+
 TEST_F(Photos, InputErrorsNameTheKeyOrFile) {
   TempDir t;
   fs::copy(building(), t / "b", fs::copy_options::recursive);
@@ -160,12 +190,12 @@ TEST_F(Photos, InputErrorsNameTheKeyOrFile) {
   auto r = run_with(no_cams);
   EXPECT_EQ(r.exit_code, 65);
   EXPECT_NE(r.err.find("image_boxes"), std::string::npos) << r.err;
-  // The model path names the manifest and says the detector is not in this build.
+  // A manifest that names no model files: the error names the manifest.
   test::write_bytes(t / "b" / "model.json", "{}");
   r = run_with(toml + "model = \"model.json\"\n");
-  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_EQ(r.exit_code, 65);
   EXPECT_NE(r.err.find("model.json"), std::string::npos) << r.err;
-  EXPECT_NE(r.err.find("not available in this build"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("no model"), std::string::npos) << r.err;
   // Photos whose stored size differs from their camera (as when a camera was calibrated on
   // EXIF-rotated images) are refused, naming the photo.
   const std::string cams = read_file(t / "b" / "sparse" / "cameras.txt");

@@ -192,7 +192,7 @@ TEST(RealSlurm, ArrayWithRequeueAndKillThenResubmitEqualsALocalRun) {
   {
     // Slow tasks (each row waits 250 ms) flushing their task file every 0.5 s; sbatch keeps the
     // environment of the submission for every run of the tasks.
-    test::ScopedEnv slow({{"JISHOU_TEST_SLOW_MS", "250"}, {"JISHOU_TASK_FLUSH_S", "0.5"}});
+    test::ScopedEnv slow({{"JISHOU_TEST_SLOW_MS", "1000"}, {"JISHOU_TASK_FLUSH_S", "0.5"}});
     const auto r = run_cli("submit " + q(site.manifest()) + " --out " + q(out) +
                            " --cpus-per-task 1 --throttle 3 --time 10:00 --json");
     ASSERT_EQ(r.exit_code, 0) << r.err << slurm.logs();

@@ -162,10 +162,21 @@ std::string class_of(const Library& lib, const std::string& code) {
 // Candidate codes of a detection: codes as given (when in the library); a class label becomes the
 // library's codes of that class on the nearest roof type, each with the label's confidence and
 // the label as its type (the confidence rule then treats the variants as one type).
-std::vector<Candidate> candidates_for(const Detection& d, const Library& lib, const std::string& roof,
+// The library codes a detection may be (its type and alternatives). Zou shou beyond the
+// building's grade are ruled out: the ridge row holds the immortal and the first `grade` beasts.
+std::vector<Candidate> candidates_for(const Detection& d, const Library& lib, const std::string& roof, int grade,
                                       std::vector<std::string>& unknown) {
   std::map<std::string, Candidate> best;
+  const auto row = ridge_row_order();
   auto keep = [&](const std::string& code, double conf, const std::string& type) {
+    const Entry& e = *lib.find(code);
+    if (grade > 0 && e.category == Category::zou_shou) {
+      const auto at = std::find_if(row.begin(), row.end(), [&](const BeastInfo& b) { return b.beast == e.beast; });
+      if (at != row.end() && at - row.begin() > grade) {
+        unknown.push_back(fmt::format("{} (beast {} of the row on a grade-{} roof)", code, at - row.begin(), grade));
+        return;
+      }
+    }
     auto it = best.find(code);
     if (it == best.end() || conf > it->second.confidence) best[code] = {code, conf, type};
   };
@@ -208,7 +219,7 @@ ComponentOutcome register_component(const BuildingState& b, int index, const Run
   o.code = d.code;
   o.confidence = d.confidence;
   std::vector<std::string> unknown;
-  std::vector<Candidate> cands = candidates_for(d, lib, plan.input.roof_type, unknown);
+  std::vector<Candidate> cands = candidates_for(d, lib, plan.input.roof_type, plan.input.grade, unknown);
   if (!cands.empty()) {
     const auto top = std::max_element(cands.begin(), cands.end(), [](const Candidate& x, const Candidate& y) {
       return x.confidence != y.confidence ? x.confidence < y.confidence : x.code > y.code;
@@ -223,7 +234,7 @@ ComponentOutcome register_component(const BuildingState& b, int index, const Run
     return o;
   }
   if (cands.empty()) {
-    o.reason = fmt::format("no library template for the detected type ({})", fmt::join(unknown, ", "));
+    o.reason = fmt::format("no candidate template for the detected type ({})", fmt::join(unknown, ", "));
     return o;
   }
   // Crop: the region grown by the margin.

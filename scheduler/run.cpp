@@ -161,9 +161,9 @@ std::string class_of(const Library& lib, const std::string& code) {
 
 // Candidate codes of a detection: codes as given (when in the library); a class label becomes the
 // library's codes of that class on the nearest roof type, each with the label's confidence and
-// the label as its type (the confidence rule then treats the variants as one type).
-// The library codes a detection may be (its type and alternatives). Zou shou beyond the
-// building's grade are ruled out: the ridge row holds the immortal and the first `grade` beasts.
+// the label as its type (the confidence rule then treats the variants as one type). Zou shou
+// beyond the building's grade are ruled out: the ridge row holds the immortal and the first
+// `grade` beasts.
 std::vector<Candidate> candidates_for(const Detection& d, const Library& lib, const std::string& roof, int grade,
                                       std::vector<std::string>& unknown) {
   std::map<std::string, Candidate> best;

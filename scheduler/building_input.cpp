@@ -329,4 +329,13 @@ RunInputs resolve_run_inputs(const fs::path& arg) {
   return in;
 }
 
+std::string detector_label(const Library& lib, const std::string& code) {
+  const Entry* e = lib.find(code);
+  if (!e) return "";
+  if (e->category != Category::other)
+    for (const auto& dc : detector_classes())
+      if (dc.category == e->category && dc.beast == e->beast) return dc.label;
+  return e->names.pinyin;
+}
+
 }  // namespace jishou

@@ -10,6 +10,8 @@
 
 namespace jishou {
 
+struct Library;
+
 // A 3D region of a detection, full survey coordinates (m): an axis-aligned box or a sphere.
 struct Region {
   bool is_box = true;
@@ -34,6 +36,10 @@ struct Detection {
   std::vector<Alternative> alternatives;
   Region region;
 };
+
+// The detector class label of a library code (its pinyin name for components outside the
+// detector's classes, such as tile ends); "" when the library lacks the code.
+std::string detector_label(const Library& lib, const std::string& code);
 
 struct BuildingInput {
   std::filesystem::path dir;        // the building folder

@@ -32,15 +32,6 @@ bool is_code(const std::string& s) {
   }
 }
 
-// The detector class label of a library code (as the run's outcomes name it), or "".
-std::string label_of(const Library& lib, const std::string& code) {
-  const Entry* e = lib.find(code);
-  if (!e) return "";
-  if (e->category != Category::other)
-    for (const auto& dc : detector_classes())
-      if (dc.category == e->category && dc.beast == e->beast) return dc.label;
-  return e->names.pinyin;
-}
 
 std::vector<fs::path> camera_files(const BuildingInput& b) {
   std::vector<fs::path> out;
@@ -239,8 +230,8 @@ nlohmann::ordered_json photo_outputs(const fs::path& dir, const BuildingInput& b
       if (it == by_id.end() || it->second->status != "placed") continue;
       ++placed_matched;
       const std::string& true_cls = truth[std::size_t(best)].cls;
-      std::set<std::string> top{d.code.empty() ? d.label : label_of(lib, d.code)};
-      for (const auto& a : d.alternatives) top.insert(a.code.empty() ? a.label : label_of(lib, a.code));
+      std::set<std::string> top{d.code.empty() ? d.label : detector_label(lib, d.code)};
+      for (const auto& a : d.alternatives) top.insert(a.code.empty() ? a.label : detector_label(lib, a.code));
       if (it->second->cls != true_cls) {
         ++wrong_placed;
         if (top.count(true_cls)) ++wrong_with_true_in_top;

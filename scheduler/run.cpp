@@ -150,14 +150,6 @@ int roof_rank(const std::string& rt) {
   return 0;
 }
 
-std::string class_of(const Library& lib, const std::string& code) {
-  const Entry* e = lib.find(code);
-  if (!e) return "";
-  if (e->category != Category::other)
-    for (const auto& dc : detector_classes())
-      if (dc.category == e->category && dc.beast == e->beast) return dc.label;
-  return e->names.pinyin;
-}
 
 // Candidate codes of a detection: codes as given (when in the library); a class label becomes the
 // library's codes of that class on the nearest roof type, each with the label's confidence and
@@ -227,7 +219,7 @@ ComponentOutcome register_component(const BuildingState& b, int index, const Run
     o.code = top->code;
     o.confidence = top->confidence;
   }
-  o.cls = class_of(lib, o.code);
+  o.cls = detector_label(lib, o.code);
   if (o.cls.empty()) o.cls = d.label;
   if (!b.cloud) {
     o.reason = "building not loaded: " + b.error;
@@ -300,7 +292,7 @@ ComponentOutcome register_component(const BuildingState& b, int index, const Run
   }
   for (const auto& c : cands)
     if (c.code == o.code) o.confidence = c.confidence;
-  o.cls = class_of(lib, o.code);
+  o.cls = detector_label(lib, o.code);
   if (chosen && chosen->has_pose) {
     o.has_pose = true;
     o.T = chosen->T;

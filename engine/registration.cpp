@@ -205,6 +205,12 @@ RegistrationResult register_template(const TemplateModel& templ, const Cloud& sc
     const Eigen::Vector3d a = T.apply(anchor);
     return (a.array() < cs.anchor_within->first.array()).any() || (a.array() > cs.anchor_within->second.array()).any();
   };
+  // With an up prior, a pose that tilts the up axis past the final limit is not this component
+  // standing on its ridge (ICP from an upright start can lie down on a roof slope).
+  const auto tilt_deg = [&](const Similarity& T) {
+    return std::acos(std::clamp((T.R * settings.up_axis->normalized()).z(), -1.0, 1.0)) * 180.0 / M_PI;
+  };
+  const auto too_tilted = [&](const Similarity& T) { return settings.up_axis && tilt_deg(T) > settings.max_final_tilt_deg; };
   const ScoreSet score_set{templ.score_points, &score_tree};
   // Sampling pool: keypoints that look like something on the template (best feature distance in
   // the better part) and are not flat (roof planes and ridge faces are the usual clutter).
@@ -307,7 +313,7 @@ RegistrationResult register_template(const TemplateModel& templ, const Cloud& sc
     f.point_to_plane = true;
     const NearestIndex sub_index(sub, float(kIcpCellVoxels * voxel));
     const ScalingIcpResult icp = scaling_icp(*templ.dense_index, sub, h.T, f, &sub_index, templ.dense_normals);
-    if (outside_prior(icp.T)) continue;
+    if (outside_prior(icp.T) || too_tilted(icp.T)) continue;
     Hypothesis scored = score_pose(icp.T, rescore_set, rescoring);
     scored.penalty += scan_term(icp.T);
     if (settings.observer) settings.observer("refined", full(icp.T), scored.penalty);
@@ -317,8 +323,9 @@ RegistrationResult register_template(const TemplateModel& templ, const Cloud& sc
     }
   }
   if (!std::isfinite(best_penalty))
-    return finish(FitStatus::failed, cs.anchor_within ? "no coarse hypothesis overlaps enough scan points inside the detection's region"
-                                                      : "no coarse hypothesis overlaps enough scan points");
+    return finish(FitStatus::failed, fmt::format("no coarse hypothesis overlaps enough scan points{}{}",
+                                                 cs.anchor_within ? " inside the detection's region" : "",
+                                                 settings.up_axis ? " while standing upright" : ""));
   const double t_candidates = since(t_stage);
   const auto crop = crop_to_template(scan, best_T, tlo, thi, 0.05 * templ.size * s0);
   const auto sub = pick(crop, settings.fine_points, settings.seed ^ 0xF17E);
@@ -358,6 +365,9 @@ RegistrationResult register_template(const TemplateModel& templ, const Cloud& sc
   r.has_pose = true;
   if (settings.observer) settings.observer("final", r.T, icp.rms);
   if (outside_prior(T)) return finish(FitStatus::rejected, "the fit drifted out of the detection's region");
+  if (too_tilted(T))
+    return finish(FitStatus::rejected, fmt::format("the fit tilts the template's up axis by {:.1f}° (at most {:.0f}°)", tilt_deg(T),
+                                                   settings.max_final_tilt_deg));
   const Verdict v = accept_fit(r.quality, settings.acceptance);
   return finish(v.status, v.reason);
 }

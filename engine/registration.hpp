@@ -70,6 +70,8 @@ struct RegistrationSettings {
   AcceptanceSettings acceptance;
   std::optional<Eigen::Vector3d> up_axis;  // template axis that stands upright in the world (+z)
   bool up_any_axis = false;            // without up_axis: some template axis stands upright (axis-aligned model)
+  double max_final_tilt_deg = 20;      // with up_axis: refined and final poses may tilt it at most this far (the
+                                       // coarse stage allows coarse.max_tilt_deg); a fit lying on a roof slope is rejected
   // Location prior: the detection's region (full world coordinates, axis-aligned lo/hi). The centre
   // of the template's box must land in it grown by region_slack × its largest extent. Unset: anywhere.
   std::optional<std::pair<Eigen::Vector3d, Eigen::Vector3d>> region;

@@ -139,6 +139,7 @@ nlohmann::ordered_json accuracy_against_truth(const std::vector<TruthComponent>&
   std::vector<bool> matched(truth.size(), false);
   int within = 0, misplaced = 0, false_placements = 0;
   nlohmann::json errors = nlohmann::json::array();
+  nlohmann::json misplaced_ids = nlohmann::json::array(), false_ids = nlohmann::json::array();
   for (const auto& c : comps) {
     if (c.status != "placed") continue;
     const Mesh& m = mesh(c.code);
@@ -163,11 +164,29 @@ nlohmann::ordered_json accuracy_against_truth(const std::vector<TruthComponent>&
       errors.push_back(best);
     } else if (nearest < 0.5) {
       ++misplaced;
+      misplaced_ids.push_back(c.detection);
     } else {
       ++false_placements;
+      false_ids.push_back(c.detection);
     }
   }
   const int missed = int(std::count(matched.begin(), matched.end(), false));
+  // Each truth component not placed within tolerance, with the detection nearest to it (if any
+  // within 0.5 m) and what became of it.
+  nlohmann::json missed_list = nlohmann::json::array();
+  for (std::size_t i = 0; i < truth.size(); ++i) {
+    if (matched[i]) continue;
+    nlohmann::json m;
+    m["truth_index"] = i;
+    m["code"] = truth[i].code;
+    const Vector3d pt = truth[i].T.topRightCorner<3, 1>();
+    const ComponentOutcome* near = nullptr;
+    double dmin = 0.5;
+    for (const auto& c : comps)
+      if (c.has_pose && (c.T.topRightCorner<3, 1>() - pt).norm() < dmin) dmin = (c.T.topRightCorner<3, 1>() - pt).norm(), near = &c;
+    if (near) m["nearest_detection"] = near->detection, m["status"] = near->status, m["placed_code"] = near->code;
+    missed_list.push_back(m);
+  }
   nlohmann::ordered_json j;
   j["truth_components"] = truth.size();
   j["placed_within_lod300"] = within;
@@ -178,6 +197,9 @@ nlohmann::ordered_json accuracy_against_truth(const std::vector<TruthComponent>&
   std::vector<double> e = errors.get<std::vector<double>>();
   std::sort(e.begin(), e.end());
   j["median_error_m"] = e.empty() ? 0.0 : e[e.size() / 2];
+  j["misplaced_detections"] = misplaced_ids;
+  j["false_placement_detections"] = false_ids;
+  j["missed_components"] = missed_list;
   return j;
 }
 

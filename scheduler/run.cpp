@@ -201,6 +201,17 @@ std::vector<Candidate> candidates_for(const Detection& d, const Library& lib, co
   return out;
 }
 
+// Per-axis scale freedom a rule leaves: one that fixes every ratio between the three extents (tao
+// shou: length, thickness and height) lets an instance differ from its template only by the
+// library's proportion tolerance; otherwise `fallback`. (A sleeve seen only from the front
+// otherwise shortens along the beam.)
+double aniso_bound_for(const ProportionRule& rule, double fallback) {
+  if (rule.term_count < 2) return fallback;
+  for (int t = 0; t < rule.term_count; ++t)
+    if (rule.terms[t].min_ratio != rule.terms[t].max_ratio) return fallback;
+  return std::min(fallback, kProportionTolerance);
+}
+
 ComponentOutcome register_component(const BuildingState& b, int index, const RunSettings& st, const Library& lib,
                                     TemplateStore& store) {
   const BuildingPlan& plan = *b.plan;
@@ -251,6 +262,7 @@ ComponentOutcome register_component(const BuildingState& b, int index, const Run
     rs.up_axis = Eigen::Vector3d::UnitZ();
     rs.region = d.region.bounds(0);
     rs.region_slack = st.centre_slack_fraction;
+    rs.aniso_bound = aniso_bound_for(proportion_rule_for(e.category), rs.aniso_bound);
     const int bucket = int(std::lround(2.0 * std::log2(std::max(1e-4, scan_spacing / rs.scale_prior))));
     auto model = store.model(code, bucket, st.seed);
     RegistrationResult r = register_template(*model, crop, rs);

@@ -4,6 +4,7 @@
 #include <oneapi/tbb/global_control.h>
 #include <oneapi/tbb/task_arena.h>
 
+#include <Eigen/Geometry>
 #include <nlohmann/json.hpp>
 
 #include "engine/bench_case.hpp"
@@ -93,6 +94,41 @@ TEST(Registration, DegenerateInputsGetAStatusNotAPose) {
   check(planar, "planar");
   check(line, "collinear");
   check(same, "coincident");
+}
+
+TEST(Registration, UpPriorNeverAcceptsAPoseLyingOnItsSide) {
+  // The same zou shou scan upright and tipped 50° about x (as a fit lying on a roof slope would
+  // be): with the up prior the upright one is found, and no pose tilted past the final limit
+  // (20°) is accepted for the tipped one; the observer sees every pose the fine stage kept.
+  const BenchCase upright = make_case("DHRDEZS02", false, 21);
+  BenchCase tipped = upright;
+  Eigen::Vector3f c = Eigen::Vector3f::Zero();
+  for (const auto& p : tipped.scan.points) c += p;
+  c /= float(tipped.scan.size());
+  const Eigen::Matrix3f R = Eigen::AngleAxisf(float(50 * M_PI / 180), Eigen::Vector3f::UnitX()).toRotationMatrix();
+  for (auto& p : tipped.scan.points) p = R * (p - c) + c;
+  RegistrationSettings rs;
+  rs.up_axis = Eigen::Vector3d::UnitZ();
+  const auto tilt_deg = [](const Eigen::Matrix4d& T) {
+    return std::acos(std::clamp(T.block<3, 1>(0, 2).normalized().z(), -1.0, 1.0)) * 180 / M_PI;
+  };
+  const auto a = register_template(upright.templ, upright.scan, rs);
+  ASSERT_EQ(a.status, FitStatus::accepted) << a.reason;
+  EXPECT_LT(bench_error_m(upright.templ, a.T, *upright.truth), 0.02);
+  EXPECT_LT(tilt_deg(a.T), 5.0);
+  double worst_refined = 0;
+  rs.observer = [&](const char* stage, const Eigen::Matrix4d& T, double) {
+    if (std::string(stage) == "refined") worst_refined = std::max(worst_refined, tilt_deg(T));
+  };
+  const auto b = register_template(tipped.templ, tipped.scan, rs);
+  EXPECT_LE(worst_refined, rs.max_final_tilt_deg);
+  if (b.status == FitStatus::accepted) EXPECT_LE(tilt_deg(b.T), rs.max_final_tilt_deg);
+  else EXPECT_FALSE(b.reason.empty());
+  // Without the prior, the tipped scan is fitted where it lies.
+  RegistrationSettings free;
+  const auto f = register_template(tipped.templ, tipped.scan, free);
+  ASSERT_EQ(f.status, FitStatus::accepted) << f.reason;
+  EXPECT_GT(tilt_deg(f.T), 40.0);
 }
 
 TEST(BenchCli, RunsGeneratedCasesAndWritesJson) {

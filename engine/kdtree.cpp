@@ -55,6 +55,9 @@ inline bool before(double da, std::uint32_t ia, double db, std::uint32_t ib) {
 
 class NearestSet {
  public:
+  NearestSet() = default;
+  // Only points with squared distance <= bound are candidates (branches beyond it are pruned).
+  explicit NearestSet(double bound) : dist_(bound), bounded_(true) {}
   using DistanceType = double;
   using IndexType = std::uint32_t;
   std::size_t size() const { return index_ == kNone ? 0 : 1; }
@@ -66,14 +69,18 @@ class NearestSet {
     }
     return true;
   }
-  double worstDist() const { return index_ == kNone ? std::numeric_limits<double>::max() : inflate(dist_); }
+  double worstDist() const {
+    return index_ == kNone && !bounded_ ? std::numeric_limits<double>::max() : inflate(dist_);
+  }
   std::uint32_t index() const { return index_; }
   double dist() const { return dist_; }
+  bool found() const { return index_ != kNone; }
 
  private:
   static constexpr std::uint32_t kNone = std::numeric_limits<std::uint32_t>::max();
   double dist_ = std::numeric_limits<double>::infinity();
   std::uint32_t index_ = kNone;
+  bool bounded_ = false;
 };
 
 class KnnSet {
@@ -178,6 +185,17 @@ std::pair<std::uint32_t, float> KdTree::nearest(const Eigen::Vector3f& q) const 
   if (empty()) throw UsageError("KdTree::nearest: the tree is empty");
   NearestSet set;
   impl_->index->findNeighbors(set, q.data(), nanoflann::SearchParams());
+  return {set.index(), float(set.dist())};
+}
+
+std::pair<std::uint32_t, float> KdTree::nearest_within(const Eigen::Vector3f& q, float reach) const {
+  check_query(q, "nearest_within");
+  if (!(reach >= 0.0f) || !std::isfinite(reach))
+    throw UsageError(fmt::format("KdTree::nearest_within: reach must be finite and >= 0 (got {})", reach));
+  if (empty()) return {std::numeric_limits<std::uint32_t>::max(), std::numeric_limits<float>::infinity()};
+  NearestSet set(double(reach) * double(reach));
+  impl_->index->findNeighbors(set, q.data(), nanoflann::SearchParams());
+  if (!set.found()) return {std::numeric_limits<std::uint32_t>::max(), std::numeric_limits<float>::infinity()};
   return {set.index(), float(set.dist())};
 }
 

@@ -33,6 +33,9 @@ class KdTree {
   // Nearest point (index, squared distance m^2); the fast path for ICP. Throws UsageError when
   // the tree is empty or q is not finite.
   std::pair<std::uint32_t, float> nearest(const Eigen::Vector3f& q) const;
+  // The same within `reach` (inclusive): (index, squared distance), or (UINT32_MAX, +inf) when no
+  // point is that close; far queries stop early. Throws UsageError for a non-finite q or reach.
+  std::pair<std::uint32_t, float> nearest_within(const Eigen::Vector3f& q, float reach) const;
   // All points with squared distance <= radius^2 (inclusive), sorted by (distance, index); `idx`
   // and `sq` are cleared first. Throws UsageError for a non-finite q or radius < 0.
   void radius(const Eigen::Vector3f& q, float radius, std::vector<std::uint32_t>& idx,

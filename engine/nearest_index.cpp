@@ -1,5 +1,6 @@
 #include "engine/nearest_index.hpp"
 
+#include <cmath>
 #include <limits>
 #include <nanoflann.hpp>
 
@@ -43,9 +44,17 @@ std::pair<std::uint32_t, float> NearestIndex::nearest(const Eigen::Vector3f& q) 
 std::pair<std::uint32_t, float> NearestIndex::nearest_within(const Eigen::Vector3f& q, float reach) const {
   if (points_.empty()) return {VoxelGrid::none, std::numeric_limits<float>::infinity()};
   if (reach <= 1.5f * grid_.cell()) return grid_.nearest_within(q, reach);
-  const auto r = nearest(q);
-  if (r.second > reach * reach) return {VoxelGrid::none, std::numeric_limits<float>::infinity()};
-  return r;
+  // Bounded search: the result set starts at the reach, so branches beyond it are pruned (a far
+  // query stops at once instead of walking to the nearest point). Candidates must beat the current
+  // worst strictly, as in nearest(): the same point is found whenever it is within the reach.
+  std::uint32_t idx = VoxelGrid::none;
+  float d2 = std::numeric_limits<float>::infinity();
+  nanoflann::KNNResultSet<float, std::uint32_t> rs(1);
+  rs.init(&idx, &d2);
+  d2 = std::nextafter(reach * reach, std::numeric_limits<float>::infinity());
+  tree_->index.findNeighbors(rs, q.data(), nanoflann::SearchParams());
+  if (rs.size() == 0 || d2 > reach * reach) return {VoxelGrid::none, std::numeric_limits<float>::infinity()};
+  return {idx, d2};
 }
 
 }  // namespace jishou

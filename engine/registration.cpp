@@ -19,6 +19,9 @@ namespace jishou {
 namespace {
 // ICP's smallest cut-off and its grid cell, in keypoint voxels.
 constexpr double kIcpCellVoxels = 0.35;
+// Grid edge of the ICP nearest-point indexes: reaches up to 1.5 cells (≈ 1 voxel, the final
+// stage's cut-off) take the grid, longer ones the bounded k-d tree (same answers, measured fastest).
+constexpr double kIndexCellVoxels = 0.7;
 using Clock = std::chrono::steady_clock;
 double since(Clock::time_point t0) { return std::chrono::duration<double>(Clock::now() - t0).count(); }
 
@@ -80,7 +83,7 @@ std::shared_ptr<const TemplateModel> prepare_template(const Mesh& mesh, const Te
   model->dense = sample.cloud.points;
   model->dense_normals = sample.cloud.normals;
   model->voxel = model->size * s.feature_voxel_fraction;
-  model->dense_index = std::make_unique<NearestIndex>(model->dense, float(kIcpCellVoxels * model->voxel));
+  model->dense_index = std::make_unique<NearestIndex>(model->dense, float(kIndexCellVoxels * model->voxel));
   model->keypoints = voxel_downsample(model->dense, model->voxel);
   KdTree key_tree(model->keypoints);
   NormalSettings ns;
@@ -311,7 +314,7 @@ RegistrationResult register_template(const TemplateModel& templ, const Cloud& sc
     f.reverse_points = std::min(f.reverse_points, settings.candidate_points);
     f.isotropic = true;  // candidates are compared at one scale: clutter cannot squash an axis
     f.point_to_plane = true;
-    const NearestIndex sub_index(sub, float(kIcpCellVoxels * voxel));
+    const NearestIndex sub_index(sub, float(kIndexCellVoxels * voxel));
     const ScalingIcpResult icp = scaling_icp(*templ.dense_index, sub, h.T, f, &sub_index, templ.dense_normals);
     if (outside_prior(icp.T) || too_tilted(icp.T)) continue;
     Hypothesis scored = score_pose(icp.T, rescore_set, rescoring);
@@ -330,7 +333,7 @@ RegistrationResult register_template(const TemplateModel& templ, const Cloud& sc
   const auto crop = crop_to_template(scan, best_T, tlo, thi, 0.05 * templ.size * s0);
   const auto sub = pick(crop, settings.fine_points, settings.seed ^ 0xF17E);
   ScalingIcpSettings f = fine_settings_for(best_T);
-  const NearestIndex sub_index(sub, float(kIcpCellVoxels * voxel));
+  const NearestIndex sub_index(sub, float(kIndexCellVoxels * voxel));
   {
     // Isotropic first, then the per-axis scale from a tight cut-off.
     ScalingIcpSettings fi = f;
@@ -354,7 +357,8 @@ RegistrationResult register_template(const TemplateModel& templ, const Cloud& sc
   {
     const float tol2 = float(settings.acceptance.tolerance_m * settings.acceptance.tolerance_m);
     std::size_t covered = 0;
-    for (const auto& p : rescoring_points) covered += score_tree.nearest(T.applyf(p)).second <= tol2;
+    const float reach = float(settings.acceptance.tolerance_m * (1 + 1e-6));  // bounded search, then the exact test
+    for (const auto& p : rescoring_points) covered += score_tree.nearest_within(T.applyf(p), reach).second <= tol2;
     r.quality.coverage = double(covered) / double(std::max<std::size_t>(1, rescoring_points.size()));
   }
   for (int j = 0; j < 3; ++j)

@@ -29,7 +29,8 @@ double penalty_sum(const Similarity& T, const ScoreSet& set, const SacIaSettings
   double sum = 0;
   std::size_t a = 0;
   for (std::size_t i = 0; i < set.points.size(); ++i) {
-    const float d2 = set.scan_tree->nearest(L * set.points[i] + t).second;
+    // Beyond the cap the penalty is flat: a search bounded by it gives the same sum, faster.
+    const float d2 = set.scan_tree->nearest_within(L * set.points[i] + t, cap * (1 + 1e-6f)).second;
     if (d2 <= in2) ++a;
     sum += huber(std::min(std::sqrt(d2), cap), s.huber_delta);
     if (sum > bound) {

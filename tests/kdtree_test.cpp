@@ -9,6 +9,7 @@
 #include <limits>
 #include <numeric>
 
+#include "engine/nearest_index.hpp"
 #include "library/error.hpp"
 #include "library/random.hpp"
 
@@ -83,6 +84,60 @@ TEST(KdTree, RandomCloudKnnNearestRadiusMatchBruteForce) {
     EXPECT_EQ(i, ref[0].second);
     EXPECT_EQ(d, float(ref[0].first));
     expect_radius_matches(pts, tree, q, 0.15f);
+  }
+}
+
+TEST(KdTree, NearestWithinIsTheNearestOrNothing) {
+  // Reaches below, at and above the nearest distance (inclusive at equality), queries far outside.
+  const Pts pts = random_cloud(3000, 21, 2.0f);
+  const KdTree tree(pts, 8);
+  const Pts queries = random_cloud(300, 22, 4.0f);
+  int found = 0, empty = 0;
+  for (const auto& q : queries) {
+    const auto ref = brute(pts, q);
+    const float d = std::sqrt(float(ref[0].first));
+    for (float reach : {0.5f * d, d * (1 + 1e-5f), 2.0f * d + 0.01f, 0.05f, 10.0f}) {
+      const auto [i, d2] = tree.nearest_within(q, reach);
+      if (ref[0].first <= double(reach) * double(reach)) {
+        EXPECT_EQ(i, ref[0].second) << "reach " << reach;
+        EXPECT_EQ(d2, float(ref[0].first));
+        ++found;
+      } else {
+        EXPECT_EQ(i, std::numeric_limits<std::uint32_t>::max()) << "reach " << reach;
+        EXPECT_TRUE(std::isinf(d2));
+        ++empty;
+      }
+    }
+  }
+  EXPECT_GT(found, 300);
+  EXPECT_GT(empty, 300);
+  // Ties by index, as nearest().
+  const Pts lattice = grid_cloud(5, 3);
+  const KdTree lt(lattice, 4);
+  for (const Eigen::Vector3f& q : {Eigen::Vector3f(2, 3, 1), Eigen::Vector3f(2.5f, 2.5f, 2.5f), Eigen::Vector3f(0.5f, 0, 0)})
+    EXPECT_EQ(lt.nearest_within(q, 1.0f).first, brute(lattice, q)[0].second);
+  EXPECT_THROW(tree.nearest_within(queries[0], -1.0f), UsageError);
+  EXPECT_THROW(tree.nearest_within(queries[0], std::numeric_limits<float>::infinity()), UsageError);
+  EXPECT_EQ(KdTree(Pts{}).nearest_within(queries[0], 1.0f).first, std::numeric_limits<std::uint32_t>::max());
+}
+
+TEST(NearestIndex, BoundedGridAndTreePathsAgreeWithBruteForce) {
+  // Cell 0.1: reaches ≤ 0.15 take the grid, longer ones the bounded tree; both must return the
+  // exact nearest point within the reach (distances as the float tree computes them) or nothing.
+  const Pts pts = random_cloud(4000, 31, 1.0f);
+  const NearestIndex index(pts, 0.1f);
+  const Pts queries = random_cloud(400, 32, 1.6f);
+  for (const auto& q : queries) {
+    const auto ref = brute(pts, q);
+    for (float reach : {0.03f, 0.12f, 0.2f, 0.6f}) {
+      const auto [i, d2] = index.nearest_within(q, reach);
+      if (ref[0].first <= double(reach) * double(reach) * (1 - 1e-6)) {
+        ASSERT_NE(i, VoxelGrid::none) << "reach " << reach;
+        EXPECT_NEAR(d2, float(ref[0].first), 1e-6f) << "reach " << reach;
+      } else if (ref[0].first > double(reach) * double(reach) * (1 + 1e-6)) {
+        EXPECT_EQ(i, VoxelGrid::none) << "reach " << reach;
+      }
+    }
   }
 }
 

@@ -18,9 +18,6 @@ namespace jishou {
 
 namespace {
 
-// The distance field's error bound as a fraction of the Huber δ: per point the penalty moves by
-// at most δ·e (Huber has slope ≤ δ, the cap is 1-Lipschitz), i.e. ≤ δ²/4 here.
-constexpr double kFieldErrorOfDelta = 0.25;
 
 // sac_ia's penalty_sum without the early exit: exact nearest distances from the KdTree.
 class CpuScorer final : public PoseScorer {
@@ -91,7 +88,7 @@ class OpenClComputeBackend final : public ComputeBackend {
                                           const SacIaSettings& s) const override {
     DistanceFieldSettings fs;
     fs.cap = s.penalty_cap;
-    fs.max_error = kFieldErrorOfDelta * s.huber_delta;
+    fs.max_error = kScoreFieldErrorOfDelta * s.huber_delta;
     return cl_.make_scorer(std::make_shared<const DistanceField>(tree, fs), pts, s);
   }
 

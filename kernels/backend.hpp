@@ -16,13 +16,19 @@ const char* backend_name(BackendKind kind);
 
 // Problem sizes from which `auto` runs a stage on OpenCL (measured with perf/kernels_bench; the
 // defaults are PoCL on 2 CPU cores, see backend.cpp). OpenCL scoring uses the distance field
-// (error ≤ δ/4 per distance), so `auto` changes scores only within that bound.
+// (error ≤ δ/2 per distance), so `auto` changes scores only within that bound.
 struct AutoThresholds {
   std::size_t fpfh_points;        // points of compute_fpfh
   std::size_t match_pairs;        // queries × targets of match_features
   std::size_t score_lookups;      // score points × expected poses of a scorer
 };
 AutoThresholds default_auto_thresholds();
+
+// OpenCL scoring's distance-field error bound e as a fraction of the Huber δ: per point the
+// penalty moves by at most δ·e = δ²/2 (Huber has slope ≤ δ, the cap is 1-Lipschitz). Scores only
+// rank SAC-IA's hypotheses (refined poses are re-scored exactly); δ/4 cost 8× the field nodes
+// (the field build was most of the OpenCL bench time) for the same fits.
+inline constexpr double kScoreFieldErrorOfDelta = 0.5;
 
 // The oneTBB path (always available). Its scorer is exact (KdTree nearest distances).
 std::unique_ptr<ComputeBackend> make_cpu_backend();

@@ -6,6 +6,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 
 #include "engine/kdtree.hpp"
 #include "library/error.hpp"
@@ -62,15 +63,14 @@ DistanceField::DistanceField(const KdTree& tree, const DistanceFieldSettings& s)
       const std::size_t x1 = std::min(nx, x0 + B), y1 = std::min(ny, y0 + B), z1 = std::min(nz, z0 + B);
       const Eigen::Vector3d a = node(x0, y0, z0).cast<double>(), c = node(x1 - 1, y1 - 1, z1 - 1).cast<double>();
       const double half_diag = 0.5 * (c - a).norm() + 1e-6 * (1 + a.cwiseAbs().maxCoeff());
-      const auto [ci, cd2] = tree.nearest((0.5 * (a + c)).cast<float>());
-      (void)ci;
+      // Bounded searches (a far query stops early): nothing within the bound means capped.
+      const auto [ci, cd2] = tree.nearest_within((0.5 * (a + c)).cast<float>(), float(s.cap + half_diag));
       ++q;
-      if (std::sqrt(double(cd2)) - half_diag >= s.cap) continue;  // whole block is capped
+      if (ci == std::numeric_limits<std::uint32_t>::max() || std::sqrt(double(cd2)) - half_diag >= s.cap) continue;  // whole block is capped
       for (std::size_t k = z0; k < z1; ++k)
         for (std::size_t j = y0; j < y1; ++j)
           for (std::size_t i = x0; i < x1; ++i) {
-            const auto [pi, d2] = tree.nearest(node(i, j, k));
-            (void)pi;
+            const float d2 = tree.nearest_within(node(i, j, k), cap_).second;  // +inf beyond the cap
             values_[(k * ny + j) * nx + i] = std::min(float(std::sqrt(double(d2))), cap_);
           }
       q += (x1 - x0) * (y1 - y0) * (z1 - z0);

@@ -11,6 +11,7 @@
 
 #include "kernels/cl_sources.hpp"
 #include "library/cpus.hpp"
+#include "library/starter_library.hpp"
 
 namespace jishou::cl {
 
@@ -112,10 +113,26 @@ void prepare_environment() {
     if (!std::getenv("POCL_MAX_PTHREAD_COUNT"))
       ::setenv("POCL_MAX_PTHREAD_COUNT", std::to_string(granted_cpus()).c_str(), 1);
     if (!std::getenv("POCL_CACHE_DIR")) {
+      // A Slurm task: its own folder in the node's temp space (cluster tasks never share one).
+      // Otherwise the user's persistent cache, so each process does not rebuild the programs
+      // (≈ 1.3 s on PoCL); PoCL writes its cache entries by rename, safe for concurrent runs.
       std::error_code ec;
-      const std::filesystem::path dir = std::filesystem::temp_directory_path(ec) / cache_folder_name();
-      if (!ec && std::filesystem::create_directories(dir, ec) && !ec) {
-        if (!std::getenv("SLURM_JOB_ID")) {
+      const char* job = std::getenv("SLURM_JOB_ID");
+      std::filesystem::path dir;
+      if (job && *job) {
+        dir = std::filesystem::temp_directory_path(ec) / cache_folder_name();
+      } else {
+        try {
+          dir = cache_root() / ("jishou-pocl-" + std::to_string(::getuid()));
+        } catch (const std::exception&) {
+          ec = std::make_error_code(std::errc::no_such_file_or_directory);
+        }
+      }
+      if (!ec) std::filesystem::create_directories(dir, ec);
+      if (ec && !(job && *job)) {  // no usable cache folder: a per-process one, removed at exit
+        ec.clear();
+        dir = std::filesystem::temp_directory_path(ec) / cache_folder_name();
+        if (!ec && std::filesystem::create_directories(dir, ec) && !ec) {
           owned_cache() = dir;
           std::atexit(remove_owned_cache);
         }

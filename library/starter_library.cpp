@@ -199,13 +199,6 @@ int counter_for(std::vector<std::pair<std::string, int>>& counters, const std::s
   return 1;
 }
 
-fs::path cache_root() {
-  if (const char* d = std::getenv("JISHOU_CACHE_DIR"); d && *d) return fs::path(d);
-  if (const char* d = std::getenv("XDG_CACHE_HOME"); d && *d) return fs::path(d) / "jishou";
-  if (const char* d = std::getenv("HOME"); d && *d) return fs::path(d) / ".cache" / "jishou";
-  return fs::temp_directory_path() / ("jishou-cache-" + std::to_string(::getuid()));
-}
-
 fs::path unique_sibling(const fs::path& root, const std::string& tag) {
   static std::atomic<unsigned> n{0};
   return root / fmt::format(".{}.{}.{}.{}", kStarterVersion, tag, ::getpid(), n++);
@@ -270,6 +263,13 @@ Library write_starter_library(const fs::path& dir) {
   for (auto& t : templates) lib.entries.push_back(std::move(t.entry));
   save_library(lib);
   return lib;
+}
+
+fs::path cache_root() {
+  if (const char* d = std::getenv("JISHOU_CACHE_DIR"); d && *d) return fs::path(d);
+  if (const char* d = std::getenv("XDG_CACHE_HOME"); d && *d) return fs::path(d) / "jishou";
+  if (const char* d = std::getenv("HOME"); d && *d) return fs::path(d) / ".cache" / "jishou";
+  return fs::temp_directory_path() / ("jishou-cache-" + std::to_string(::getuid()));
 }
 
 fs::path starter_cache_dir() { return cache_root() / kStarterVersion; }

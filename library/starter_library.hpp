@@ -27,8 +27,10 @@ std::vector<StarterTemplate> generate_starter_templates();
 // or empty (UsageError otherwise). Returns the library as written.
 Library write_starter_library(const std::filesystem::path& dir);
 
-// Cache folder of the starter library: $JISHOU_CACHE_DIR, else $XDG_CACHE_HOME/jishou, else
-// ~/.cache/jishou (else the temp folder), plus kStarterVersion.
+// jishou's per-user cache folder: $JISHOU_CACHE_DIR, else $XDG_CACHE_HOME/jishou, else
+// ~/.cache/jishou, else a per-user folder in the temp folder.
+std::filesystem::path cache_root();
+// Cache folder of the starter library: cache_root() / kStarterVersion.
 std::filesystem::path starter_cache_dir();
 
 // The library in `dir`, or (no dir) the starter library, materialised once into

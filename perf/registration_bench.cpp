@@ -4,8 +4,10 @@
 //   cases   — shared/bench/cases at 1 and 2 threads: success, median error, time, stage breakdown;
 //   bunny   — Stanford's bunny reconstruction fitted into the 10 real range scans, each under a known
 //             similarity (isotropic, and a per-axis one), error per scan against gt_poses.txt;
-//   seed    — the seed's experiment: templates diluted to 1,000 / 2,500 / 5,000 / 10,000 points.
-// Usage: registration_bench [--shared DIR] [--json FILE] [--parts cases,bunny,seed]
+//   seed    — the seed's experiment: templates diluted to 1,000 / 2,500 / 5,000 / 10,000 points;
+//   backends — the cases at 2 threads with --backend cpu, opencl and auto in one run: whole-bench
+//             time as a ratio to the CPU path (issue 4's ≤ 1.2× goal), programs built beforehand.
+// Usage: registration_bench [--shared DIR] [--json FILE] [--parts cases,bunny,seed,backends]
 #include <oneapi/tbb/task_arena.h>
 
 #include <Eigen/Geometry>
@@ -25,6 +27,7 @@
 #include "engine/bench_case.hpp"
 #include "engine/cloud_io.hpp"
 #include "engine/registration.hpp"
+#include "kernels/backend.hpp"
 #include "library/atomic_file.hpp"
 #include "library/cpus.hpp"
 #include "library/mesh_io.hpp"
@@ -181,18 +184,52 @@ nlohmann::json part_seed(const fs::path& dir) {
   return out;
 }
 
+nlohmann::json part_backends(const fs::path& dir) {
+  std::vector<BenchCase> cases;
+  for (const auto& d : list_bench_cases(dir)) cases.push_back(load_bench_case(d));
+  std::cout << fmt::format("\n== backends: {} cases, 2 threads ==\n{:<56} {:>9} {:>12} {:>10} {:>12} {:>9}\n", cases.size(),
+                           "backend", "success", "median_mm", "total_s", "setup_s", "vs cpu");
+  nlohmann::json out = nlohmann::json::array();
+  double cpu_total = 0;
+  for (BackendKind kind : {BackendKind::cpu, BackendKind::opencl, BackendKind::automatic}) {
+    const auto t0 = std::chrono::steady_clock::now();
+    const auto backend = make_backend(kind);  // builds the programs (cached by PoCL across processes)
+    const double setup = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    std::vector<double> err;
+    int ok = 0;
+    const auto t1 = std::chrono::steady_clock::now();
+    for (const auto& c : cases) {
+      RegistrationSettings rs;
+      rs.acceptance.tolerance_m = c.tolerance_m;
+      rs.up_any_axis = true;
+      rs.backend = backend.get();
+      const auto r = run(c.templ, c.scan, rs, 2);
+      const double e = r.has_pose && c.truth ? bench_error_m(c.templ, r.T, *c.truth) : INFINITY;
+      ok += e < c.tolerance_m;
+      err.push_back(e);
+    }
+    const double total = std::chrono::duration<double>(std::chrono::steady_clock::now() - t1).count();
+    if (kind == BackendKind::cpu) cpu_total = total;
+    std::cout << fmt::format("{:<56} {:>5}/{:<3} {:>12.2f} {:>10.3f} {:>12.3f} {:>8.2f}x\n", backend->name(), ok, cases.size(),
+                             median(err) * 1000, total, setup, total / std::max(1e-9, cpu_total));
+    out.push_back({{"backend", backend->name()}, {"success", ok}, {"median_error_m", median(err)}, {"total_seconds", total},
+                   {"setup_seconds", setup}, {"ratio_to_cpu", total / std::max(1e-9, cpu_total)}});
+  }
+  return out;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
   fs::path shared = fs::path(JISHOU_SHARED_DIR_DEFAULT);
-  std::string json_path, parts = "cases,bunny,seed";
+  std::string json_path, parts = "cases,bunny,seed,backends";
   for (int i = 1; i + 1 < argc; i += 2) {
     const std::string a = argv[i];
     if (a == "--shared") shared = argv[i + 1];
     else if (a == "--json") json_path = argv[i + 1];
     else if (a == "--parts") parts = argv[i + 1];
     else {
-      std::cerr << "usage: registration_bench [--shared DIR] [--json FILE] [--parts cases,bunny,seed]\n";
+      std::cerr << "usage: registration_bench [--shared DIR] [--json FILE] [--parts cases,bunny,seed,backends]\n";
       return 2;
     }
   }
@@ -212,6 +249,10 @@ int main(int argc, char** argv) {
     if (parts.find("seed") != std::string::npos) {
       if (fs::is_directory(cases)) doc["seed"] = part_seed(cases);
       else std::cout << "seed: " << cases << " not found, skipped\n";
+    }
+    if (parts.find("backends") != std::string::npos) {
+      if (fs::is_directory(cases)) doc["backends"] = part_backends(cases);
+      else std::cout << "backends: " << cases << " not found, skipped\n";
     }
   } catch (const std::exception& e) {
     std::cerr << "registration_bench: " << e.what() << "\n";

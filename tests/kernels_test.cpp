@@ -25,6 +25,7 @@
 #include "kernels/distance_field.hpp"
 #include "kernels/opencl_backend.hpp"
 #include "kernels/opencl_runtime.hpp"
+#include "library/starter_library.hpp"
 #include "tests/kernels_data.hpp"
 #include "tests/test_support.hpp"
 
@@ -36,6 +37,8 @@ namespace {
 namespace fs = std::filesystem;
 using test::FeatureScene;
 using test::synthetic_shape;
+// Read before main (before any test calls prepare_environment).
+const bool kPoclCachePreset = std::getenv("POCL_CACHE_DIR") != nullptr;
 
 bool have_opencl() {
   static const bool any = !cl::list_devices().empty();
@@ -124,6 +127,9 @@ TEST(OpenClRuntime, EnvironmentForPocl) {
   ASSERT_NE(cache, nullptr);
   EXPECT_TRUE(fs::is_directory(cache)) << cache;
   EXPECT_NE(std::string(cache).find("jishou-pocl-"), std::string::npos) << cache;
+  // Outside Slurm, unless the caller chose one, the cache persists in the user's cache folder
+  // (programs are built once, not in every process).
+  if (!kPoclCachePreset && !std::getenv("SLURM_JOB_ID")) EXPECT_EQ(fs::path(cache).parent_path(), cache_root()) << cache;
 }
 
 TEST(OpenClRuntime, DeviceChoice) {
@@ -353,7 +359,7 @@ TEST_P(BackendParity, HypothesisScores) {
   ASSERT_EQ(got.size(), poses.size());
   const double e = scorer->distance_error();
   if (GetParam() == BackendKind::cpu) EXPECT_EQ(e, 0.0);
-  else EXPECT_LE(e, 0.25 * s.huber_delta + 1e-9);
+  else EXPECT_LE(e, kScoreFieldErrorOfDelta * s.huber_delta + 1e-9);
   const double n = double(pts.size());
   for (std::size_t h = 0; h < poses.size(); ++h) {
     const Hypothesis exact = score_pose(poses[h], ScoreSet{pts, &tree}, s);

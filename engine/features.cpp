@@ -23,11 +23,13 @@ std::vector<Eigen::Vector3f> estimate_normals(std::span<const Eigen::Vector3f> p
   if (curvature) curvature->assign(n, 0.0f);
   const std::size_t k = std::size_t(std::max(3, settings.k));
   const float r2 = settings.max_radius > 0 ? float(settings.max_radius * settings.max_radius) : INFINITY;
+  const float reach = std::isfinite(r2) ? float(settings.max_radius * (1 + 1e-6)) : 0.0f;  // bounded search, exact test below
   tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 256), [&](const auto& range) {
     std::vector<std::uint32_t> idx(k);
     std::vector<float> d2(k);
     for (std::size_t i = range.begin(); i != range.end(); ++i) {
-      const std::size_t m = tree.knn(points[i], k, idx.data(), d2.data());
+      const std::size_t m = std::isfinite(r2) ? tree.knn_within(points[i], k, reach, idx.data(), d2.data())
+                                              : tree.knn(points[i], k, idx.data(), d2.data());
       Eigen::Vector3d mean = Eigen::Vector3d::Zero();
       std::size_t used = 0;
       for (std::size_t j = 0; j < m; ++j)
@@ -102,6 +104,7 @@ std::vector<Fpfh> compute_fpfh(std::span<const Eigen::Vector3f> points, std::spa
                                const FpfhSettings& settings) {
   const std::size_t n = points.size();
   const float radius = float(settings.radius);
+  const float reach = float(settings.radius * (1 + 1e-6));
   const std::size_t kmax = std::size_t(std::max(1, settings.max_neighbours)) + 1;
   // Neighbour lists (within the radius, nearest kmax, self excluded) for every point.
   std::vector<std::uint32_t> nb_idx(n * kmax);
@@ -112,7 +115,7 @@ std::vector<Fpfh> compute_fpfh(std::span<const Eigen::Vector3f> points, std::spa
     for (std::size_t i = range.begin(); i != range.end(); ++i) {
       std::uint32_t* idx = &nb_idx[i * kmax];
       float* d2 = &nb_d2[i * kmax];
-      const std::size_t m = tree.knn(points[i], kmax, idx, d2);
+      const std::size_t m = tree.knn_within(points[i], kmax, reach, idx, d2);  // then the exact radius test
       std::size_t c = 0;
       for (std::size_t j = 0; j < m; ++j) {
         if (idx[j] == i || d2[j] > radius * radius) continue;

@@ -87,10 +87,13 @@ class KnnSet {
  public:
   using DistanceType = double;
   using IndexType = std::uint32_t;
-  KnnSet(std::size_t k, std::uint32_t* idx, double* d) : cap_(k), idx_(idx), d_(d) {}
+  // `bound`: only points with squared distance <= bound are kept (branches beyond it are pruned).
+  KnnSet(std::size_t k, std::uint32_t* idx, double* d, double bound = std::numeric_limits<double>::infinity())
+      : cap_(k), idx_(idx), d_(d), bound_(bound) {}
   std::size_t size() const { return n_; }
   bool full() const { return n_ == cap_; }
   bool addPoint(double d, std::uint32_t i) {
+    if (d > bound_) return true;
     if (n_ == cap_ && !before(d, i, d_[n_ - 1], idx_[n_ - 1])) return true;
     std::size_t j = n_ < cap_ ? n_++ : n_ - 1;  // slot freed (the worst is dropped when full)
     while (j > 0 && before(d, i, d_[j - 1], idx_[j - 1])) {
@@ -102,13 +105,17 @@ class KnnSet {
     idx_[j] = i;
     return true;
   }
-  double worstDist() const { return n_ < cap_ ? std::numeric_limits<double>::max() : inflate(d_[n_ - 1]); }
+  double worstDist() const {
+    if (n_ < cap_) return std::isfinite(bound_) ? inflate(bound_) : std::numeric_limits<double>::max();
+    return inflate(d_[n_ - 1]);
+  }
 
  private:
   std::size_t cap_;
   std::size_t n_ = 0;
   std::uint32_t* idx_;
   double* d_;
+  double bound_;
 };
 
 class RadiusSet {
@@ -162,22 +169,37 @@ KdTree& KdTree::operator=(KdTree&&) noexcept = default;
 std::size_t KdTree::size() const { return impl_->data.pts.size(); }
 const std::vector<Eigen::Vector3f>& KdTree::points() const { return impl_->data.pts; }
 
-std::size_t KdTree::knn(const Eigen::Vector3f& q, std::size_t k, std::uint32_t* indices, float* sq_dists) const {
-  check_query(q, "knn");
-  k = std::min(k, size());
-  if (k == 0) return 0;
-  std::array<double, 32> small{};
+std::size_t KdTree::knn_bounded(const Eigen::Vector3f& q, std::size_t k, double bound, std::uint32_t* indices,
+                                float* sq_dists) const {
+  std::array<double, 64> small{};
   std::vector<double> big;
   double* d = small.data();
   if (k > small.size()) {
     big.resize(k);
     d = big.data();
   }
-  KnnSet set(k, indices, d);
+  KnnSet set(k, indices, d, bound);
   impl_->index->findNeighbors(set, q.data(), nanoflann::SearchParams());
   const std::size_t n = set.size();
   for (std::size_t i = 0; i < n; ++i) sq_dists[i] = float(d[i]);
   return n;
+}
+
+std::size_t KdTree::knn(const Eigen::Vector3f& q, std::size_t k, std::uint32_t* indices, float* sq_dists) const {
+  check_query(q, "knn");
+  k = std::min(k, size());
+  if (k == 0) return 0;
+  return knn_bounded(q, k, std::numeric_limits<double>::infinity(), indices, sq_dists);
+}
+
+std::size_t KdTree::knn_within(const Eigen::Vector3f& q, std::size_t k, float radius, std::uint32_t* indices,
+                               float* sq_dists) const {
+  check_query(q, "knn_within");
+  if (!(radius >= 0.0f) || !std::isfinite(radius))
+    throw UsageError(fmt::format("KdTree::knn_within: radius must be finite and >= 0 (got {})", radius));
+  k = std::min(k, size());
+  if (k == 0) return 0;
+  return knn_bounded(q, k, double(radius) * double(radius), indices, sq_dists);
 }
 
 std::pair<std::uint32_t, float> KdTree::nearest(const Eigen::Vector3f& q) const {

@@ -30,6 +30,10 @@ class KdTree {
   // The k nearest points to q: writes min(k, size) indices and squared distances (m^2) sorted by
   // (distance, index) ascending and returns that count. Throws UsageError for a non-finite q.
   std::size_t knn(const Eigen::Vector3f& q, std::size_t k, std::uint32_t* indices, float* sq_dists) const;
+  // The same among the points with squared distance <= radius^2 (inclusive): the first entries of
+  // knn() that lie within the radius, found without walking beyond it.
+  std::size_t knn_within(const Eigen::Vector3f& q, std::size_t k, float radius, std::uint32_t* indices,
+                         float* sq_dists) const;
   // Nearest point (index, squared distance m^2); the fast path for ICP. Throws UsageError when
   // the tree is empty or q is not finite.
   std::pair<std::uint32_t, float> nearest(const Eigen::Vector3f& q) const;
@@ -51,6 +55,8 @@ class KdTree {
 
  private:
   struct Impl;
+  std::size_t knn_bounded(const Eigen::Vector3f& q, std::size_t k, double bound, std::uint32_t* indices,
+                          float* sq_dists) const;
   std::unique_ptr<Impl> impl_;
 };
 

@@ -97,6 +97,7 @@ class OpenClScorer final : public PoseScorer {
 NeighbourLists fpfh_neighbours(std::span<const Eigen::Vector3f> points, const KdTree& tree, const FpfhSettings& s) {
   const std::size_t n = points.size();
   const float radius = float(s.radius);
+  const float reach = float(s.radius * (1 + 1e-6));
   const std::size_t kmax = std::size_t(std::max(1, s.max_neighbours)) + 1;
   constexpr std::size_t chunk = 2048;
   const std::size_t chunks = (n + chunk - 1) / chunk;
@@ -110,7 +111,7 @@ NeighbourLists fpfh_neighbours(std::span<const Eigen::Vector3f> points, const Kd
     std::vector<std::uint32_t> idx(kmax);
     std::vector<float> d2(kmax);
     for (std::size_t i = c * chunk; i < std::min(n, (c + 1) * chunk); ++i) {
-      const std::size_t m = tree.knn(points[i], kmax, idx.data(), d2.data());
+      const std::size_t m = tree.knn_within(points[i], kmax, reach, idx.data(), d2.data());  // then the exact radius test
       std::uint32_t kept = 0;
       for (std::size_t j = 0; j < m; ++j) {
         if (idx[j] == i || d2[j] > radius * radius) continue;

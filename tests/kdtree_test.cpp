@@ -121,6 +121,33 @@ TEST(KdTree, NearestWithinIsTheNearestOrNothing) {
   EXPECT_EQ(KdTree(Pts{}).nearest_within(queries[0], 1.0f).first, std::numeric_limits<std::uint32_t>::max());
 }
 
+TEST(KdTree, KnnWithinIsTheKnnPrefixInsideTheRadius) {
+  // Random cloud and the duplicate lattice (ties by index): knn_within(k, r) must equal the
+  // entries of knn(k) with squared distance <= r², in order, for radii below, at and above them.
+  const Pts pts = random_cloud(3000, 41, 2.0f);
+  const Pts lattice = grid_cloud(5, 3);
+  for (const Pts* cloud : {&pts, &lattice}) {
+    const KdTree tree(*cloud, 8);
+    const Pts queries = random_cloud(100, 42, 4.0f);
+    for (const auto& q : queries)
+      for (std::size_t k : {1u, 7u, 33u})
+        for (float r : {0.05f, 0.2f, 1.0f, 1.5f, 100.0f}) {
+          std::vector<std::uint32_t> ki(k), wi(k);
+          std::vector<float> kd(k), wd(k);
+          const std::size_t nk = tree.knn(q, k, ki.data(), kd.data());
+          const std::size_t nw = tree.knn_within(q, k, r, wi.data(), wd.data());
+          std::size_t expect = 0;
+          while (expect < nk && double(kd[expect]) <= double(r) * double(r) * (1 + 1e-6)) ++expect;
+          ASSERT_EQ(nw, expect) << "k " << k << " r " << r;
+          for (std::size_t i = 0; i < nw; ++i) {
+            EXPECT_EQ(wi[i], ki[i]);
+            EXPECT_EQ(wd[i], kd[i]);
+          }
+        }
+  }
+  EXPECT_THROW(KdTree(pts).knn_within(pts[0], 3, -1.0f, nullptr, nullptr), UsageError);
+}
+
 TEST(NearestIndex, BoundedGridAndTreePathsAgreeWithBruteForce) {
   // Cell 0.1: reaches ≤ 0.15 take the grid, longer ones the bounded tree; both must return the
   // exact nearest point within the reach (distances as the float tree computes them) or nothing.

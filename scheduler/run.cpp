@@ -358,6 +358,7 @@ nlohmann::ordered_json run_buildings(const RunInputs& inputs, const RunSettings&
                                 {"threshold", st.rule.threshold},
                                 {"top_n", st.rule.top_n},
                                 {"preview", st.preview},
+                                {"ridge_infill", st.ridge_infill.enabled},
                                 {"library", sha256_file_hex(lib.dir / kCatalogueFile)}};
   const std::string config_hash = sha256_hex(cfg.dump());
   Ledger ledger(ledger_dir, true);
@@ -387,6 +388,16 @@ nlohmann::ordered_json run_buildings(const RunInputs& inputs, const RunSettings&
       PhotoDetections pd = detections_from_photos(p->input);
       p->detections = std::move(pd.detections);
       p->photos = std::move(pd.report);
+    }
+    {
+      // Missing zou shou where the ridge row rule puts one: extra detections (deterministic, so a
+      // resumed run plans the same ones).
+      std::vector<Detection> inferred = ridge_infill(p->detections, p->input, lib, st.ridge_infill);
+      for (auto& d : inferred) {
+        while (std::any_of(p->detections.begin(), p->detections.end(), [&](const Detection& x) { return x.id == d.id; }))
+          d.id += "'";
+        p->detections.push_back(std::move(d));
+      }
     }
     if (same) {
       for (const auto& c : ledger.components(p->input.id))

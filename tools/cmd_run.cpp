@@ -29,7 +29,7 @@ struct RunOptions {
   std::string input, out, library, shard;
   int threads = 0, buildings_in_flight = 2, components_in_flight = 0;
   std::uint64_t seed = 1;
-  bool resume = false, json = false, no_preview = false;
+  bool resume = false, json = false, no_preview = false, no_ridge_infill = false;
   double threshold = 0.5;
   int top_n = 3;
 };
@@ -46,6 +46,7 @@ void run(const RunOptions& o, int& exit_code, const std::string& command) {
   st.buildings_in_flight = o.buildings_in_flight;
   st.components_in_flight = o.components_in_flight;
   st.preview = !o.no_preview;
+  st.ridge_infill.enabled = !o.no_ridge_infill;
   st.command = command;
   st.cancel = &g_cancel;
   const bool tty = ::isatty(STDERR_FILENO) != 0;
@@ -145,6 +146,8 @@ void setup(CLI::App& app, int& exit_code) {
   sub->add_option("--components-in-flight", o->components_in_flight, "Components registering at once (default 2 × threads)")
       ->check(CLI::Range(1, 4096));
   sub->add_flag("--no-preview", o->no_preview, "Do not render preview.png");
+  sub->add_flag("--no-ridge-infill", o->no_ridge_infill,
+                "Do not infer zou shou the detections miss where the ridge row rule puts one");
   sub->add_option("--shard", o->shard, "I/N: run shard I of the cluster plan in OUT (a Slurm array task; see jishou submit)");
   sub->footer(example("jishou run taihemen --out results   (after: jishou synth --preset taihemen --out taihemen)\n  "
                       "jishou run site/complex.toml --out results --threads 2 --json"));

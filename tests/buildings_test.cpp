@@ -20,6 +20,8 @@
 
 #include "library/atomic_file.hpp"
 #include "library/error.hpp"
+#include "library/catalogue.hpp"
+#include "library/starter_library.hpp"
 #include "scheduler/building_input.hpp"
 #include "scheduler/ledger.hpp"
 #include "tests/test_support.hpp"
@@ -425,6 +427,51 @@ TEST(BuildingInputs, BadCloudBecomesStatusRowsNotACrash) {
   ASSERT_EQ(p["components"].size(), 1u);
   EXPECT_EQ(p["components"][0]["status"], "skipped");
   EXPECT_NE(p["components"][0]["reason"].get<std::string>().find("building not loaded"), std::string::npos);
+}
+
+TEST(RidgeRule, AZouShouTheDetectorMissedIsInferredAndPlaced) {
+  // A perfectly detected SA hall (grade 3: immortal + 3 on each hip ridge); one middle beast's
+  // detection removed. With the ridge rule it comes back as "ridge…" and is placed within LoD 300
+  // where the truth has it; without, it is missed. Nothing else changes.
+  TempDir t;
+  const fs::path b = t / "hall";
+  const auto s = run_cli("synth --roof-type SA --grade 3 --seed 5 --no-tile-ends --false-positives 0 --perfect-detector --id hall --out '" +
+                         b.string() + "' --json");
+  ASSERT_EQ(s.exit_code, 0) << s.err;
+  const Library lib = open_library(std::nullopt);
+  auto det = nlohmann::json::parse(read_file(b / "detections.json"));
+  auto& list = det["detections"];
+  std::string removed_code;
+  for (std::size_t i = 0; i < list.size(); ++i) {
+    const Entry* e = lib.find(list[i]["code"].get<std::string>());
+    ASSERT_NE(e, nullptr);
+    if (e->category == Category::zou_shou && e->beast == ridge_row_order()[2].beast) {
+      removed_code = e->code;
+      list.erase(i);
+      break;
+    }
+  }
+  ASSERT_FALSE(removed_code.empty()) << "no row-position-2 beast detected";
+  write_text_atomic(b / "detections.json", det.dump(1) + "\n");
+  const auto with = run_cli("run '" + b.string() + "' --out '" + (t / "with").string() + "' --threads 2 --json");
+  ASSERT_EQ(with.exit_code, 0) << with.err;
+  const auto without = run_cli("run '" + b.string() + "' --out '" + (t / "without").string() + "' --threads 2 --json --no-ridge-infill");
+  ASSERT_EQ(without.exit_code, 0) << without.err;
+  const auto pw = nlohmann::json::parse(read_file(t / "with" / "hall" / "placements.json"));
+  const auto po = nlohmann::json::parse(read_file(t / "without" / "hall" / "placements.json"));
+  int inferred = 0;
+  for (const auto& c : pw["components"]) {
+    if (c["detection"].get<std::string>().rfind("ridge", 0) != 0) continue;
+    ++inferred;
+    EXPECT_EQ(c["status"], "placed") << c.dump();
+    EXPECT_EQ(c["code"], removed_code);
+    EXPECT_LT(c["confidence"].get<double>(), 0.5);
+  }
+  EXPECT_EQ(inferred, 1);
+  EXPECT_EQ(pw["components"].size(), po["components"].size() + 1);
+  EXPECT_EQ(pw["accuracy"]["placed_within_lod300"].get<int>(), po["accuracy"]["placed_within_lod300"].get<int>() + 1)
+      << pw["accuracy"].dump();
+  EXPECT_EQ(pw["accuracy"]["false_placements"], 0);
 }
 
 TEST(Synth, PresetHas58ComponentsAndRules) {

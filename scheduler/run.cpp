@@ -359,6 +359,8 @@ nlohmann::ordered_json run_buildings(const RunInputs& inputs, const RunSettings&
                                 {"top_n", st.rule.top_n},
                                 {"preview", st.preview},
                                 {"ridge_infill", st.ridge_infill.enabled},
+                                {"consistency", {st.consistency.enabled, st.consistency.min_members, st.consistency.min_coverage_ratio,
+                                                 st.consistency.max_size_ratio}},
                                 {"library", sha256_file_hex(lib.dir / kCatalogueFile)}};
   const std::string config_hash = sha256_hex(cfg.dump());
   Ledger ledger(ledger_dir, true);
@@ -545,6 +547,27 @@ nlohmann::ordered_json run_buildings(const RunInputs& inputs, const RunSettings&
           const Cloud* cloud = r.b->cloud.get();
           const Eigen::Vector3d offset = cloud ? Eigen::Vector3d(cloud->origin.array().round().matrix()) : Eigen::Vector3d::Zero();
           const MeshLookup mesh = [&](const std::string& code) -> const Mesh& { return store.mesh(code); };
+          // The building's placements against each other; the ledger rows follow the verdicts.
+          const auto prior = [&](const std::string& code) {
+            const Entry* e = lib.find(code);
+            const auto [mlo, mhi] = store.mesh(code).local_bounds();
+            const double ext = double((mhi - mlo).maxCoeff());
+            return e && ext > 0 ? e->nominal_size_m / ext : 1.0;
+          };
+          const std::vector<std::size_t> changed = check_consistency(current, lib, prior, st.consistency);
+          if (!changed.empty()) {
+            std::map<int, LedgerComponent> rows;
+            for (auto& lc : ledger.components(p.input.id)) rows[lc.index] = lc;
+            for (std::size_t i : changed) {
+              const ComponentOutcome& o = current[i];
+              auto it = rows.find(o.index);
+              if (it == rows.end()) continue;
+              it->second.status = o.status;
+              it->second.reason = o.reason;
+              it->second.result = outcome_to_json(o).dump();
+              ledger.add_component(it->second);
+            }
+          }
           nlohmann::ordered_json pj;
           pj["building"] = p.input.id;
           pj["name"] = p.input.name;

@@ -19,6 +19,7 @@
 
 #include "engine/acceptance.hpp"
 #include "scheduler/building_input.hpp"
+#include "scheduler/consistency.hpp"
 #include "scheduler/ridge_infill.hpp"
 
 namespace jishou {
@@ -43,6 +44,7 @@ struct RunSettings {
   double centre_slack_fraction = 0.25;  // the fit's centre must stay in the region grown by this × its largest extent
   ConfidenceRuleSettings rule;
   RidgeInfillSettings ridge_infill;  // zou shou the detector missed, inferred from the ridge row rule
+  ConsistencySettings consistency;   // a building's placements checked against each other (support, size)
   int buildings_in_flight = 2;     // limiter: buildings loaded at once (memory bound)
   int components_in_flight = 0;    // limiter: components registering at once; 0 = 2 × threads
   bool preview = true;             // write preview.png

@@ -2,6 +2,7 @@
 // and size), idempotently; small groups and other kinds untouched.
 #include "scheduler/consistency.hpp"
 
+#include <fmt/format.h>
 #include <gtest/gtest.h>
 
 #include "library/starter_library.hpp"
@@ -24,7 +25,7 @@ std::string first_code(Category c) {
 ComponentOutcome placed(const std::string& code, double coverage, double scale, int index) {
   ComponentOutcome o;
   o.index = index;
-  o.detection = "d" + std::to_string(index);
+  o.detection = fmt::format("d{}", index);
   o.code = code;
   o.status = "placed";
   o.reason = "registered";

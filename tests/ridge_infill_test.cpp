@@ -2,6 +2,7 @@
 // beast; occupied positions, short rows and inconsistent rows are left alone.
 #include "scheduler/ridge_infill.hpp"
 
+#include <fmt/format.h>
 #include <gtest/gtest.h>
 
 #include "library/catalogue.hpp"
@@ -51,7 +52,7 @@ TEST(RidgeInfill, FillsTheMissingPositionsOfARow) {
   // Grade 5: the immortal (0) and beasts 1..5; 2 (middle) and 5 (inner end) are missing, the
   // others carry ~2 cm of box noise.
   std::vector<Detection> ds;
-  for (int k : {0, 1, 3, 4}) ds.push_back(beast(k, "d" + std::to_string(k), Vector3d(0.02 * (k % 2), -0.01, 0.015 * (k % 3 - 1))));
+  for (int k : {0, 1, 3, 4}) ds.push_back(beast(k, fmt::format("d{}", k), Vector3d(0.02 * (k % 2), -0.01, 0.015 * (k % 3 - 1))));
   const auto add = ridge_infill(ds, grade(5), starter());
   ASSERT_EQ(add.size(), 2u);
   EXPECT_EQ(add[0].id, "ridge0-2");
@@ -71,7 +72,7 @@ TEST(RidgeInfill, FillsTheMissingPositionsOfARow) {
 
 TEST(RidgeInfill, LeavesOccupiedShortAndInconsistentRowsAlone) {
   std::vector<Detection> full;
-  for (int k = 0; k <= 3; ++k) full.push_back(beast(k, "d" + std::to_string(k)));
+  for (int k = 0; k <= 3; ++k) full.push_back(beast(k, fmt::format("d{}", k)));
   EXPECT_TRUE(ridge_infill(full, grade(3), starter()).empty()) << "nothing is missing";
   // A wrongly classified beast still occupies its place: 2 labelled as 3, position 3 empty → the
   // fit (medians) holds and position 3 is inferred, position 2 is not.
@@ -104,9 +105,9 @@ TEST(RidgeInfill, LeavesOccupiedShortAndInconsistentRowsAlone) {
 TEST(RidgeInfill, RowsOnSeparateRidgesAreFittedApart) {
   // Two ridges 8 m apart, each missing a different position.
   std::vector<Detection> ds;
-  for (int k : {0, 1, 2, 4}) ds.push_back(beast(k, "a" + std::to_string(k)));
+  for (int k : {0, 1, 2, 4}) ds.push_back(beast(k, fmt::format("a{}", k)));
   for (int k : {0, 2, 3, 4}) {
-    Detection d = beast(k, "b" + std::to_string(k));
+    Detection d = beast(k, fmt::format("b{}", k));
     d.region.lo.y() -= 8, d.region.hi.y() -= 8;
     ds.push_back(d);
   }

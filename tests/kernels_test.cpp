@@ -129,7 +129,9 @@ TEST(OpenClRuntime, EnvironmentForPocl) {
   EXPECT_NE(std::string(cache).find("jishou-pocl-"), std::string::npos) << cache;
   // Outside Slurm, unless the caller chose one, the cache persists in the user's cache folder
   // (programs are built once, not in every process).
-  if (!kPoclCachePreset && !std::getenv("SLURM_JOB_ID")) EXPECT_EQ(fs::path(cache).parent_path(), cache_root()) << cache;
+  if (!kPoclCachePreset && !std::getenv("SLURM_JOB_ID")) {
+    EXPECT_EQ(fs::path(cache).parent_path(), cache_root()) << cache;
+  }
 }
 
 TEST(OpenClRuntime, DeviceChoice) {

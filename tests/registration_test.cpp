@@ -122,8 +122,11 @@ TEST(Registration, UpPriorNeverAcceptsAPoseLyingOnItsSide) {
   };
   const auto b = register_template(tipped.templ, tipped.scan, rs);
   EXPECT_LE(worst_refined, rs.max_final_tilt_deg);
-  if (b.status == FitStatus::accepted) EXPECT_LE(tilt_deg(b.T), rs.max_final_tilt_deg);
-  else EXPECT_FALSE(b.reason.empty());
+  if (b.status == FitStatus::accepted) {
+    EXPECT_LE(tilt_deg(b.T), rs.max_final_tilt_deg);
+  } else {
+    EXPECT_FALSE(b.reason.empty());
+  }
   // Without the prior, the tipped scan is fitted where it lies.
   RegistrationSettings free;
   const auto f = register_template(tipped.templ, tipped.scan, free);

@@ -39,9 +39,11 @@ Detection beast(int k, const std::string& id, Vector3d jitter = Vector3d::Zero()
 }
 
 BuildingInput grade(int g) {
+  // Copies of std::strings, not literals: GCC 12 -O3 warns (-Wrestrict, falsely) on a literal here.
+  static const std::string kId("hall"), kRoof("DG");
   BuildingInput b;
-  b.id = "b";
-  b.roof_type = "DG";
+  b.id = kId;
+  b.roof_type = kRoof;
   b.grade = g;
   return b;
 }

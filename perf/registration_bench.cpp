@@ -29,6 +29,7 @@
 #include "engine/registration.hpp"
 #include "kernels/backend.hpp"
 #include "library/atomic_file.hpp"
+#include "library/median.hpp"
 #include "library/cpus.hpp"
 #include "library/mesh_io.hpp"
 #include "library/random.hpp"
@@ -37,12 +38,6 @@ namespace fs = std::filesystem;
 using namespace jishou;
 
 namespace {
-
-double median(std::vector<double> v) {
-  if (v.empty()) return 0;
-  std::sort(v.begin(), v.end());
-  return v.size() % 2 ? v[v.size() / 2] : 0.5 * (v[v.size() / 2 - 1] + v[v.size() / 2]);
-}
 
 RegistrationResult run(const Mesh& m, const Cloud& scan, const RegistrationSettings& rs, int threads) {
   RegistrationResult r;

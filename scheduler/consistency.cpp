@@ -6,14 +6,11 @@
 #include <cmath>
 #include <map>
 
+#include "library/median.hpp"
+
 namespace jishou {
 
 namespace {
-double median(std::vector<double> v) {
-  std::sort(v.begin(), v.end());
-  const std::size_t n = v.size();
-  return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
-}
 bool judged(const ComponentOutcome& c) {
   return c.has_pose && (c.status == "placed" || (c.status == "rejected" && c.reason.rfind(kConsistencyReason, 0) == 0));
 }
@@ -49,15 +46,10 @@ std::vector<std::size_t> check_consistency(std::vector<ComponentOutcome>& comps,
       else if (const double r = size_of(c) / ms; r > s.max_size_ratio || r < 1 / s.max_size_ratio)
         why = fmt::format("{}its size is {:.2f}× the median of this building's {} placed {} (one size grade per building; at most ×/÷ {:.2f})",
                           kConsistencyReason, r, members.size(), kind, s.max_size_ratio);
-      const std::string status = why.empty() ? "placed" : "rejected";
-      if (status == c.status && (why.empty() || why == c.reason)) continue;
-      if (!why.empty()) {
-        c.status = "rejected";
-        c.reason = why;
-        c.lod = 0;
-      } else {  // judged again as consistent (cannot happen for the same rows; kept for safety)
-        continue;
-      }
+      if (why.empty() || (c.status == "rejected" && c.reason == why)) continue;  // consistent, or already rejected
+      c.status = "rejected";
+      c.reason = why;
+      c.lod = 0;
       changed.push_back(i);
     }
   }

@@ -6,17 +6,13 @@
 #include <cmath>
 #include <numeric>
 
+#include "library/median.hpp"
+
 namespace jishou {
 
 namespace {
 
 using Eigen::Vector3d;
-
-double median(std::vector<double> v) {
-  std::sort(v.begin(), v.end());
-  const std::size_t n = v.size();
-  return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
-}
 
 // Row position (0 = the immortal) of the detection's most confident type, or -1 when that type is
 // not a zou shou.

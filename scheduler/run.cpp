@@ -201,6 +201,14 @@ std::vector<Candidate> candidates_for(const Detection& d, const Library& lib, co
   return out;
 }
 
+// The template's nominal scale: the entry's nominal size over the mesh's largest extent (1 when
+// the mesh is empty).
+double scale_prior_of(const Entry& e, const Mesh& m) {
+  const auto [lo, hi] = m.local_bounds();
+  const double ext = double((hi - lo).maxCoeff());
+  return ext > 0 ? e.nominal_size_m / ext : 1.0;
+}
+
 // Per-axis scale freedom a rule leaves: one that fixes every ratio between the three extents (tao
 // shou: length, thickness and height) lets an instance differ from its template only by the
 // library's proportion tolerance; otherwise `fallback`. (A sleeve seen only from the front
@@ -253,11 +261,9 @@ ComponentOutcome register_component(const BuildingState& b, int index, const Run
   auto fit = [&](const std::string& code) -> TypeFit {
     const Entry& e = *lib.find(code);
     const Mesh& m = store.mesh(code);
-    const auto [mlo, mhi] = m.local_bounds();
-    const double ext = double((mhi - mlo).maxCoeff());
     RegistrationSettings rs;
     rs.seed = seed;
-    rs.scale_prior = ext > 0 ? e.nominal_size_m / ext : 1.0;
+    rs.scale_prior = scale_prior_of(e, m);
     rs.acceptance.tolerance_m = lod_tolerance_m(e.lod);
     rs.up_axis = Eigen::Vector3d::UnitZ();
     rs.region = d.region.bounds(0);
@@ -550,9 +556,7 @@ nlohmann::ordered_json run_buildings(const RunInputs& inputs, const RunSettings&
           // The building's placements against each other; the ledger rows follow the verdicts.
           const auto prior = [&](const std::string& code) {
             const Entry* e = lib.find(code);
-            const auto [mlo, mhi] = store.mesh(code).local_bounds();
-            const double ext = double((mhi - mlo).maxCoeff());
-            return e && ext > 0 ? e->nominal_size_m / ext : 1.0;
+            return e ? scale_prior_of(*e, store.mesh(code)) : 1.0;
           };
           const std::vector<std::size_t> changed = check_consistency(current, lib, prior, st.consistency);
           if (!changed.empty()) {

@@ -10,6 +10,7 @@
 #include "engine/bench_case.hpp"
 #include "engine/registration.hpp"
 #include "library/atomic_file.hpp"
+#include "library/median.hpp"
 #include "library/error.hpp"
 #include "library/random.hpp"
 #include "library/cpus.hpp"
@@ -33,12 +34,6 @@ struct BenchOptions {
   std::string backend = "cpu";
 };
 
-double median(std::vector<double> v) {
-  if (v.empty()) return 0;
-  std::sort(v.begin(), v.end());
-  const std::size_t n = v.size();
-  return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
-}
 double percentile(std::vector<double> v, double p) {
   if (v.empty()) return 0;
   std::sort(v.begin(), v.end());

@@ -59,10 +59,11 @@ find_package(PkgConfig REQUIRED)
 pkg_check_modules(TOMLPP REQUIRED IMPORTED_TARGET tomlplusplus)
 
 add_subdirectory(library)
-add_subdirectory(engine)
 add_subdirectory(kernels)
+add_subdirectory(engine)
 add_subdirectory(detection)
 add_subdirectory(scheduler)
+add_subdirectory(synth)
 add_subdirectory(tools)
 
 # Meshes and helpers shared by the tests and the benchmarks (tests/fixtures.hpp).

@@ -3,7 +3,6 @@
 #include <fmt/format.h>
 
 #include <algorithm>
-#include <bit>
 #include <charconv>
 #include <cmath>
 #include <cstring>
@@ -12,7 +11,6 @@
 
 #include "library/atomic_file.hpp"
 #include "library/error.hpp"
-#include "library/random.hpp"
 #include "library/text_scan.hpp"
 
 namespace jishou {
@@ -235,6 +233,7 @@ void walk(DarknetCfg& cfg) {
       if (opts.integer("flipped", 0, 0, 1) != 0) opts.bad("flipped", "flipped weights are not supported by OpenCV 4.6");
       if (c % groups != 0)
         opts.bad("groups", fmt::format("{} input channels do not split into {} groups", c, groups));
+      layer.batch_normalize = bn != 0;
       layer.weights = std::uint64_t(filters) * (bn ? 4 : 1) +
                       std::uint64_t(filters) * std::uint64_t(c / groups) * std::uint64_t(size * size);
       c = filters;
@@ -459,54 +458,6 @@ DarknetHeader check_darknet_weights(const DarknetCfg& cfg, const fs::path& weigh
                                          floats, shorter ? "short (truncated?)" : "too many (weights of another cfg?)"));
   }
   return h;
-}
-
-void write_darknet_fixture_weights(const DarknetCfg& cfg, const fs::path& file, const WeightsFixture& fixture) {
-  static_assert(std::endian::native == std::endian::little, "weights are written little-endian");
-  for (const auto& [index, biases] : fixture.fixed_biases) {
-    if (index < 0 || std::size_t(index) >= cfg.layers.size() || cfg.layers[std::size_t(index)].type != "convolutional")
-      throw UsageError(fmt::format("fixture biases for layer {}: not a convolutional layer of {}", index, cfg.source));
-    if (int(biases.size()) != cfg.layers[std::size_t(index)].channels)
-      throw UsageError(fmt::format("fixture biases for layer {}: {} given, the layer has {} filters", index,
-                                   biases.size(), cfg.layers[std::size_t(index)].channels));
-  }
-  write_file_atomic(file, [&](std::ostream& out) {
-    const DarknetHeader h;
-    const std::int32_t version[3] = {h.major, h.minor, h.revision};
-    out.write(reinterpret_cast<const char*>(version), sizeof version);
-    out.write(reinterpret_cast<const char*>(&h.seen), sizeof h.seen);
-    std::vector<float> buf;
-    auto flush = [&] {
-      out.write(reinterpret_cast<const char*>(buf.data()), std::streamsize(buf.size() * sizeof(float)));
-      buf.clear();
-    };
-    for (std::size_t li = 0; li < cfg.layers.size(); ++li) {
-      const DarknetLayer& layer = cfg.layers[li];
-      if (layer.type != "convolutional") continue;
-      const auto fixed = fixture.fixed_biases.find(int(li));
-      const int filters = layer.channels;
-      const Options opts(cfg.sections[li + 1], cfg.source);
-      const bool bn = opts.integer("batch_normalize", 0, 0, 1) == 1;
-      CounterRng rng(fixture.seed, li);
-      for (int f = 0; f < filters; ++f)
-        buf.push_back(fixed != fixture.fixed_biases.end() ? fixed->second[std::size_t(f)]
-                                                          : float(0.2 * rng.uniform() - 0.1));
-      if (bn) {
-        buf.insert(buf.end(), std::size_t(filters), 1.0f);  // scales
-        buf.insert(buf.end(), std::size_t(filters), 0.0f);  // rolling means
-        buf.insert(buf.end(), std::size_t(filters), 1.0f);  // rolling variances
-      }
-      flush();
-      const std::uint64_t n = layer.weights - std::uint64_t(filters) * (bn ? 4 : 1);
-      const double fan_in = double(n) / filters;
-      const double scale = fixture.weight_scale / std::sqrt(fan_in);
-      for (std::uint64_t k = 0; k < n; ++k) {
-        buf.push_back(fixed != fixture.fixed_biases.end() ? 0.0f : float(scale * (2 * rng.uniform() - 1)));
-        if (buf.size() == 1 << 16) flush();
-      }
-      flush();
-    }
-  });
 }
 
 }  // namespace jishou

@@ -1,8 +1,7 @@
 // Darknet network configs (.cfg) and weights (.weights), checked before OpenCV sees them: the cfg
 // parser walks the layers' channels and sizes the way OpenCV 4.6's reader does and counts the
 // floats the weights file must hold; the weights check catches Git LFS pointers and wrong sizes
-// (OpenCV silently accepts a truncated file). Also writes deterministic fixture weights of the
-// exact size for tests and benchmarks (no trained weights can be downloaded here).
+// (OpenCV silently accepts a truncated file). Fixture weights for tests: synth/darknet_fixture.hpp.
 #pragma once
 #include <array>
 #include <cstdint>
@@ -34,6 +33,7 @@ struct DarknetLayer {
   int in_channels = 0;
   int channels = 0, height = 0, width = 0;  // output shape at the walked input size
   std::uint64_t weights = 0;                // floats this layer reads from the weights file
+  bool batch_normalize = false;             // convolutional: biases followed by BN scales, means, variances
 };
 
 // A [yolo] head (or the [region] head of YOLOv2): its masked anchors and the grid it predicts on.
@@ -83,18 +83,5 @@ std::uintmax_t check_not_pointer_file(const std::filesystem::path& file);
 // DataError naming the file for a Git LFS or git-annex pointer, a header OpenCV cannot read,
 // or a size other than header + 4 × weight_count (expected and actual bytes, floats short or over).
 DarknetHeader check_darknet_weights(const DarknetCfg& cfg, const std::filesystem::path& weights);
-
-// Deterministic fixture weights: conv weights uniform in ±scale/√fan_in, biases in ±0.1,
-// batch-norm scales 1, means 0, variances 1.0 (random variances give NaN outputs).
-struct WeightsFixture {
-  std::uint64_t seed = 1;
-  float weight_scale = 1.0f;
-  // Convolutional layers (by layer index) given zero weights and these biases, one per filter:
-  // their output is then the same at every position whatever the image (known head outputs).
-  std::map<int, std::vector<float>> fixed_biases;
-};
-// Writes header (0, 2, 0, seen 0) + weight_count floats, little-endian, atomically.
-void write_darknet_fixture_weights(const DarknetCfg& cfg, const std::filesystem::path& file,
-                                   const WeightsFixture& fixture = {});
 
 }  // namespace jishou

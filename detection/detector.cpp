@@ -67,7 +67,7 @@ struct Detector::Impl {
     });
   }
 
-  void decode(const std::vector<cv::Mat>& outs, const Letterbox& lb, std::vector<Candidate>& found) const {
+  void decode(const std::vector<cv::Mat>& outs, const Letterbox& lb, std::vector<BoxCandidate>& found) const {
     const int classes = int(model.classes.size());
     if (!model.is_onnx()) {
       if (outs.size() != heads.size())
@@ -203,11 +203,11 @@ ImageBoxes Detector::detect(const cv::Mat& image, const std::string& image_name)
              cv::Size(lb.scaled_width, lb.scaled_height), 0, 0, cv::INTER_LINEAR);
   const cv::Mat blob = cv::dnn::blobFromImage(canvas, 1.0 / 255.0, cv::Size(), cv::Scalar(), true, false, CV_32F);
   const std::vector<cv::Mat> outs = d.forward(blob);
-  std::vector<Candidate> found;
+  std::vector<BoxCandidate> found;
   d.decode(outs, lb, found);
   ImageBoxes result;
   result.classes = d.model.classes;
-  for (Candidate& c : class_nms(std::move(found), d.nms))
+  for (BoxCandidate& c : class_nms(std::move(found), d.nms))
     result.boxes.push_back({image_name, c.x0, c.y0, c.x1, c.y1, c.cls, c.score, std::move(c.scores)});
   return result;
 }

@@ -16,7 +16,7 @@ double sigmoid(double x) { return 1.0 / (1.0 + std::exp(-x)); }
 
 // Appends one box given in network-input pixels (centre and size) with its class scores.
 void add_box(double cx, double cy, double w, double h, std::vector<double>&& scores, const Letterbox& lb,
-             double conf_threshold, std::vector<Candidate>& out) {
+             double conf_threshold, std::vector<BoxCandidate>& out) {
   for (double& s : scores) s = std::clamp(std::isnan(s) ? 0.0 : s, 0.0, 1.0);
   int best = 0;
   for (std::size_t c = 1; c < scores.size(); ++c)
@@ -24,7 +24,7 @@ void add_box(double cx, double cy, double w, double h, std::vector<double>&& sco
   const double score = scores[std::size_t(best)];
   if (!(score > conf_threshold)) return;
   if (!std::isfinite(cx) || !std::isfinite(cy) || !std::isfinite(w) || !std::isfinite(h)) return;
-  Candidate b;
+  BoxCandidate b;
   b.x0 = std::clamp(lb.to_image_x(cx - w / 2), 0.0, double(lb.image_width));
   b.x1 = std::clamp(lb.to_image_x(cx + w / 2), 0.0, double(lb.image_width));
   b.y0 = std::clamp(lb.to_image_y(cy - h / 2), 0.0, double(lb.image_height));
@@ -56,7 +56,7 @@ Letterbox make_letterbox(int image_width, int image_height, int input_width, int
 }
 
 void decode_rows(std::span<const float> data, int rows, int classes, RowScores kind, const Letterbox& lb,
-                 double conf_threshold, std::vector<Candidate>& out) {
+                 double conf_threshold, std::vector<BoxCandidate>& out) {
   const std::size_t cols = std::size_t(5 + classes);
   if (classes < 1 || rows < 0 || data.size() != std::size_t(rows) * cols)
     throw UsageError(fmt::format("decode_rows: {} floats for {} rows of {} columns", data.size(), rows, cols));
@@ -72,7 +72,7 @@ void decode_rows(std::span<const float> data, int rows, int classes, RowScores k
 
 void decode_raw_head(std::span<const float> data, int grid_height, int grid_width, int classes,
                      std::span<const std::array<float, 2>> anchors, const Letterbox& lb, double conf_threshold,
-                     std::vector<Candidate>& out) {
+                     std::vector<BoxCandidate>& out) {
   const std::size_t fields = std::size_t(5 + classes);
   const std::size_t plane = std::size_t(grid_height) * std::size_t(grid_width);
   if (classes < 1 || grid_height < 1 || grid_width < 1 || anchors.empty() ||
@@ -96,7 +96,7 @@ void decode_raw_head(std::span<const float> data, int grid_height, int grid_widt
   }
 }
 
-double box_iou(const Candidate& a, const Candidate& b) {
+double box_iou(const BoxCandidate& a, const BoxCandidate& b) {
   const double iw = std::min(a.x1, b.x1) - std::max(a.x0, b.x0);
   const double ih = std::min(a.y1, b.y1) - std::max(a.y0, b.y0);
   if (!(iw > 0) || !(ih > 0)) return 0.0;
@@ -105,8 +105,8 @@ double box_iou(const Candidate& a, const Candidate& b) {
   return uni > 0 ? inter / uni : 0.0;
 }
 
-std::vector<Candidate> class_nms(std::vector<Candidate> boxes, double iou_threshold) {
-  std::sort(boxes.begin(), boxes.end(), [](const Candidate& a, const Candidate& b) {
+std::vector<BoxCandidate> class_nms(std::vector<BoxCandidate> boxes, double iou_threshold) {
+  std::sort(boxes.begin(), boxes.end(), [](const BoxCandidate& a, const BoxCandidate& b) {
     if (a.score != b.score) return a.score > b.score;
     if (a.x0 != b.x0) return a.x0 < b.x0;
     if (a.y0 != b.y0) return a.y0 < b.y0;
@@ -124,7 +124,7 @@ std::vector<Candidate> class_nms(std::vector<Candidate> boxes, double iou_thresh
     kept.push_back(i);
     keep[i] = true;
   }
-  std::vector<Candidate> out;
+  std::vector<BoxCandidate> out;
   for (std::size_t i = 0; i < boxes.size(); ++i)
     if (keep[i]) out.push_back(std::move(boxes[i]));
   return out;

@@ -25,7 +25,7 @@ struct Letterbox {
 Letterbox make_letterbox(int image_width, int image_height, int input_width, int input_height);
 
 // A box in image pixels with its best class and every class's score (objectness × p(class)).
-struct Candidate {
+struct BoxCandidate {
   double x0 = 0, y0 = 0, x1 = 0, y1 = 0;
   int cls = -1;
   double score = 0;
@@ -43,7 +43,7 @@ enum class RowScores {
 // above `conf_threshold`, mapped through the letterbox and clamped to the image (boxes left
 // empty by the clamp or with non-finite numbers are dropped).
 void decode_rows(std::span<const float> data, int rows, int classes, RowScores kind, const Letterbox& lb,
-                 double conf_threshold, std::vector<Candidate>& out);
+                 double conf_threshold, std::vector<BoxCandidate>& out);
 
 // A raw head tensor [1, A·(5+C), H, W] (NCHW; channel a·(5+C)+k is field k of anchor a):
 // cx = (gx + σ(tx)) · stride_x, cy = (gy + σ(ty)) · stride_y with stride = input / grid,
@@ -51,14 +51,14 @@ void decode_rows(std::span<const float> data, int rows, int classes, RowScores k
 // score of class c = σ(objectness) · σ(class c). Appends as decode_rows does.
 void decode_raw_head(std::span<const float> data, int grid_height, int grid_width, int classes,
                      std::span<const std::array<float, 2>> anchors, const Letterbox& lb, double conf_threshold,
-                     std::vector<Candidate>& out);
+                     std::vector<BoxCandidate>& out);
 
 // Intersection over union of two boxes (0 when either is empty).
-double box_iou(const Candidate& a, const Candidate& b);
+double box_iou(const BoxCandidate& a, const BoxCandidate& b);
 
 // Sorts by score (descending), then x0, y0, x1, y1, class (ascending); then, class by class,
 // keeps a box unless it overlaps an already kept box of its class by IoU > iou_threshold
 // (exactly at the threshold it is kept). Returns the kept boxes in the sorted order.
-std::vector<Candidate> class_nms(std::vector<Candidate> boxes, double iou_threshold);
+std::vector<BoxCandidate> class_nms(std::vector<BoxCandidate> boxes, double iou_threshold);
 
 }  // namespace jishou

@@ -1,6 +1,6 @@
 // Compute backends for the data-parallel stages of registration — FPFH, feature matching and
 // SAC-IA hypothesis scoring — so the pipeline can run them on the oneTBB CPU path or as OpenCL
-// kernels. Interface only: kernels/backend.hpp makes the implementations (make_backend).
+// kernels. Interface only: engine/backend_choice.hpp makes the implementations (make_backend).
 #pragma once
 #include <Eigen/Core>
 #include <cstdint>

@@ -1,7 +1,11 @@
 #include "engine/bench_case.hpp"
 
+#include <Eigen/LU>
+#include <Eigen/SVD>
 #include <algorithm>
 #include <cmath>
+#include <numbers>
+#include <utility>
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
 
@@ -80,6 +84,41 @@ double bench_error_m(const Mesh& templ, const Eigen::Matrix4d& T_est, const Eige
     s += (D.topLeftCorner<3, 3>() * v + D.topRightCorner<3, 1>()).squaredNorm();
   }
   return std::sqrt(s / double(templ.vertices.size()));
+}
+
+namespace {
+// A = R·diag(s): s_i = |column i|, R the nearest rotation to A·diag(1/s) (polar part by SVD).
+std::pair<Eigen::Matrix3d, Eigen::Vector3d> rotation_and_scale(const Eigen::Matrix4d& T) {
+  const Eigen::Matrix3d A = T.topLeftCorner<3, 3>();
+  const Eigen::Vector3d s = A.colwise().norm().transpose();
+  const Eigen::Matrix3d M = A * s.cwiseInverse().asDiagonal();
+  const Eigen::JacobiSVD<Eigen::Matrix3d> svd(M, Eigen::ComputeFullU | Eigen::ComputeFullV);
+  Eigen::Matrix3d R = svd.matrixU() * svd.matrixV().transpose();
+  if (R.determinant() < 0) {  // a mirrored estimate: the nearest proper rotation
+    Eigen::Matrix3d U = svd.matrixU();
+    U.col(2) *= -1;
+    R = U * svd.matrixV().transpose();
+  }
+  return {R, s};
+}
+}  // namespace
+
+PoseDifference compare_poses(const Mesh& templ, const Eigen::Matrix4d& T_est, const Eigen::Matrix4d& T_true) {
+  PoseDifference d;
+  const auto [Re, se] = rotation_and_scale(T_est);
+  const auto [Rt, st] = rotation_and_scale(T_true);
+  // θ from atan2(sin, cos): acos of the trace alone loses half the digits near θ = 0.
+  const Eigen::Matrix3d Q = Re * Rt.transpose();
+  const double sin_t = 0.5 * Eigen::Vector3d(Q(2, 1) - Q(1, 2), Q(0, 2) - Q(2, 0), Q(1, 0) - Q(0, 1)).norm();
+  const double cos_t = (Q.trace() - 1) / 2;
+  d.angle_deg = std::atan2(sin_t, cos_t) * 180.0 / std::numbers::pi;
+  d.scale_ratio = se.cwiseQuotient(st);
+  Eigen::Vector3d centroid = Eigen::Vector3d::Zero();
+  for (std::size_t i = 0; i < templ.vertices.size(); ++i) centroid += templ.vertex(i);
+  if (!templ.vertices.empty()) centroid /= double(templ.vertices.size());
+  const Eigen::Matrix4d D = T_est - T_true;
+  d.centroid_shift_m = (D.topLeftCorner<3, 3>() * centroid + D.topRightCorner<3, 1>()).norm();
+  return d;
 }
 
 }  // namespace jishou

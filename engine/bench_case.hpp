@@ -33,4 +33,14 @@ BenchCase load_bench_case(const std::filesystem::path& dir);
 // FORMAT.md's error: sqrt(mean over template vertices of |T_est·v − T_true·v|²), in double.
 double bench_error_m(const Mesh& templ, const Eigen::Matrix4d& T_est, const Eigen::Matrix4d& T_true);
 
+// How an estimated pose differs from the true one, both T = [R·diag(s) | t] (template → world):
+// the rotation angle of R_est·R_trueᵀ, the distance between where each puts the template's vertex
+// centroid, and s_est / s_true per template axis.
+struct PoseDifference {
+  double angle_deg = 0;
+  double centroid_shift_m = 0;
+  Eigen::Vector3d scale_ratio = Eigen::Vector3d::Ones();
+};
+PoseDifference compare_poses(const Mesh& templ, const Eigen::Matrix4d& T_est, const Eigen::Matrix4d& T_true);
+
 }  // namespace jishou

@@ -1,4 +1,5 @@
-# jishou::kernels — OpenCL C kernels (real .cl files, embedded at build time) and their host side.
+# jishou::kernels — the OpenCL runtime (devices, programs, the PoCL environment) and the OpenCL C
+# kernels (real .cl files, embedded at build time). Imports only library/ (errors, CPU count, cache).
 jishou_add_room(kernels)
 file(GLOB JISHOU_CL_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cl/*.cl)
 list(SORT JISHOU_CL_SOURCES)
@@ -10,4 +11,4 @@ add_custom_command(OUTPUT ${JISHOU_CL_EMBEDDED}
   COMMENT "Embedding OpenCL kernels"
   VERBATIM)
 target_sources(jishou_kernels PRIVATE ${JISHOU_CL_EMBEDDED})
-target_link_libraries(jishou_kernels PUBLIC jishou::engine OpenCL::OpenCL TBB::tbb)
+target_link_libraries(jishou_kernels PUBLIC jishou::library OpenCL::OpenCL TBB::tbb)

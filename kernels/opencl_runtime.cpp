@@ -11,7 +11,7 @@
 
 #include "kernels/cl_sources.hpp"
 #include "library/cpus.hpp"
-#include "library/starter_library.hpp"
+#include "library/cache_dir.hpp"
 
 namespace jishou::cl {
 

@@ -11,12 +11,13 @@
 #include <filesystem>
 #include <string>
 
+#include "synth/truth_scoring.hpp"
 #include "library/atomic_file.hpp"
 #include "library/cpus.hpp"
-#include "library/starter_library.hpp"
+#include "synth/starter_library.hpp"
 #include "scheduler/cluster_run.hpp"
 #include "scheduler/run.hpp"
-#include "scheduler/synth.hpp"
+#include "synth/synth.hpp"
 
 namespace {
 namespace fs = std::filesystem;
@@ -39,12 +40,14 @@ int main() {
   std::printf("cores: %d granted; %d buildings, %d shards, %d threads per run\n", granted_cpus(), n, shards, threads);
   const fs::path root = fs::temp_directory_path() / "jishou-cluster-bench";
   fs::remove_all(root);
-  const Library lib = open_library(std::nullopt);
+  const Library lib = starter_library();
   synth_complex(lib, n, 2024, root / "site");
   const fs::path manifest = root / "site" / "complex.toml";
 
   // Baseline: the local run.
   RunSettings st;
+  st.library = lib.dir;
+  st.scorer = truth_scorer_factory();
   st.threads = threads;
   st.out = root / "local";
   auto t = Clock::now();
@@ -70,6 +73,8 @@ int main() {
   double t_tasks = 0, t_task_max = 0;
   for (int i = 0; i < shards; ++i) {
     RunSettings ts;
+    ts.library = lib.dir;
+    ts.scorer = truth_scorer_factory();
     ts.threads = threads;
     ts.out = out;
     t = Clock::now();

@@ -11,9 +11,10 @@
 #include <filesystem>
 #include <sstream>
 
-#include "library/starter_library.hpp"
+#include "synth/truth_scoring.hpp"
+#include "synth/starter_library.hpp"
 #include "scheduler/run.hpp"
-#include "scheduler/synth.hpp"
+#include "synth/synth.hpp"
 
 namespace {
 namespace fs = std::filesystem;
@@ -28,13 +29,15 @@ void BM_Complex(benchmark::State& state) {
   const int n = int(state.range(0));
   const fs::path root = fs::temp_directory_path() / ("jishou-complex-bench-" + std::to_string(n));
   fs::remove_all(root);
-  const jishou::Library lib = jishou::open_library(std::nullopt);
+  const jishou::Library lib = jishou::starter_library();
   jishou::synth_complex(lib, n, 2024, root / "site");
   nlohmann::ordered_json s;
   for (auto _ : state) {
     fs::remove_all(root / "out");
     jishou::RunSettings st;
     st.out = root / "out";
+    st.library = lib.dir;
+    st.scorer = jishou::truth_scorer_factory();
     st.threads = 2;
     st.preview = true;
     s = jishou::run_buildings(jishou::resolve_run_inputs(root / "site" / "complex.toml"), st);

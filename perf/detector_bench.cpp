@@ -16,6 +16,7 @@
 #include <opencv2/imgcodecs.hpp>
 
 #include "detection/darknet_cfg.hpp"
+#include "synth/darknet_fixture.hpp"
 #include "detection/detector.hpp"
 #include "library/atomic_file.hpp"
 #include "library/cpus.hpp"

@@ -19,8 +19,8 @@
 #include "engine/feature_match.hpp"
 #include "engine/features.hpp"
 #include "engine/kdtree.hpp"
-#include "kernels/backend.hpp"
-#include "kernels/opencl_backend.hpp"
+#include "engine/backend_choice.hpp"
+#include "engine/opencl_backend.hpp"
 #include "kernels/opencl_runtime.hpp"
 #include "tests/kernels_data.hpp"
 

@@ -27,7 +27,7 @@
 #include "engine/bench_case.hpp"
 #include "engine/cloud_io.hpp"
 #include "engine/registration.hpp"
-#include "kernels/backend.hpp"
+#include "engine/backend_choice.hpp"
 #include "library/atomic_file.hpp"
 #include "library/median.hpp"
 #include "library/cpus.hpp"

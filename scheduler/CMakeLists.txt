@@ -1,4 +1,4 @@
-# jishou::scheduler — building inputs, synthetic surveys, the oneTBB flow-graph run, the run
+# jishou::scheduler — building inputs, the oneTBB flow-graph run, the run
 # ledger (SQLite) and the per-building outputs (placements.json, roof.glb, preview.png).
 find_package(OpenImageIO REQUIRED)
 jishou_add_room(scheduler)

@@ -8,38 +8,9 @@
 #include <string>
 #include <vector>
 
+#include "detection/detections.hpp"
+
 namespace jishou {
-
-struct Library;
-
-// A 3D region of a detection, full survey coordinates (m): an axis-aligned box or a sphere.
-struct Region {
-  bool is_box = true;
-  Eigen::Vector3d lo = Eigen::Vector3d::Zero(), hi = Eigen::Vector3d::Zero();  // box
-  Eigen::Vector3d centre = Eigen::Vector3d::Zero();                            // sphere
-  double radius = 0;
-  // Axis-aligned bounds of the region grown by `margin` on every side.
-  std::pair<Eigen::Vector3d, Eigen::Vector3d> bounds(double margin) const;
-};
-
-// One detector output: a type (library code or detector class label), its confidence, optional
-// alternative types with their confidences, and where it is.
-struct Detection {
-  std::string id;             // "d12" (unique in the file; default "d<index>")
-  std::string code;           // library code, or empty when `label` is given
-  std::string label;          // detector class label (catalogue detector_classes(), e.g. "long")
-  double confidence = 0;      // in [0, 1]
-  struct Alternative {
-    std::string code, label;
-    double confidence = 0;
-  };
-  std::vector<Alternative> alternatives;
-  Region region;
-};
-
-// The detector class label of a library code (its pinyin name for components outside the
-// detector's classes, such as tile ends); "" when the library lacks the code.
-std::string detector_label(const Library& lib, const std::string& code);
 
 struct BuildingInput {
   std::filesystem::path dir;        // the building folder
@@ -60,19 +31,6 @@ inline constexpr const char* kBuildingFile = "building.toml";
 
 // Reads DIR/building.toml; MissingInput for a missing folder/file, DataError naming the key.
 BuildingInput load_building(const std::filesystem::path& dir);
-
-// Reads a detections JSON file ({"detections": [...]}); DataError naming the file, the entry and
-// the field. Image boxes ("image_box") are refused with a pointer to the building's image-boxes
-// file (building.toml `image_boxes` with `images` and `cameras`), where 2D boxes belong.
-std::vector<Detection> read_detections(const std::filesystem::path& file);
-
-// A truth.json component: its code, class and T (template → world, full coordinates).
-struct TruthComponent {
-  std::string code;
-  std::string cls;
-  Eigen::Matrix4d T = Eigen::Matrix4d::Identity();
-};
-std::vector<TruthComponent> read_truth(const std::filesystem::path& file);
 
 // The building folders a run covers: a folder holding building.toml, or a complex manifest
 // (TOML: name, buildings = [paths or globs relative to the manifest]). Sorted as listed (globs

@@ -22,12 +22,6 @@ using Eigen::Vector3d;
 
 namespace {
 
-nlohmann::json mat_json(const Eigen::Matrix4d& T) {
-  nlohmann::json a = nlohmann::json::array();
-  for (int r = 0; r < 4; ++r) a.push_back({T(r, 0), T(r, 1), T(r, 2), T(r, 3)});
-  return a;
-}
-
 Vector3d apply(const Eigen::Matrix4d& T, const Vector3d& v) {
   return T.topLeftCorner<3, 3>() * v + T.topRightCorner<3, 1>();
 }
@@ -39,56 +33,6 @@ int lod_reached(double rms) {
   for (const auto& l : lod_tolerance_table())
     if (rms <= l.tolerance_m) best = std::max(best, l.lod);
   return best;
-}
-
-nlohmann::ordered_json outcome_to_json(const ComponentOutcome& c) {
-  nlohmann::ordered_json j;
-  j["index"] = c.index;
-  j["detection"] = c.detection;
-  j["code"] = c.code;
-  j["class"] = c.cls;
-  j["confidence"] = c.confidence;
-  j["status"] = c.status;
-  j["reason"] = c.reason;
-  if (c.has_pose) {
-    j["T"] = mat_json(c.T);
-    j["scale"] = {c.scale.x(), c.scale.y(), c.scale.z()};
-    j["rms_m"] = c.rms_m;
-    j["coverage"] = c.coverage;
-  } else {
-    j["T"] = nullptr;
-  }
-  j["lod"] = c.lod;
-  j["tried"] = c.tried;
-  j["crop_points"] = c.crop_points;
-  return j;
-}
-
-ComponentOutcome outcome_from_json(const nlohmann::json& j, const std::string& where) {
-  try {
-    ComponentOutcome c;
-    c.index = j.at("index").get<int>();
-    c.detection = j.at("detection").get<std::string>();
-    c.code = j.at("code").get<std::string>();
-    c.cls = j.at("class").get<std::string>();
-    c.confidence = j.at("confidence").get<double>();
-    c.status = j.at("status").get<std::string>();
-    c.reason = j.at("reason").get<std::string>();
-    c.has_pose = !j.at("T").is_null();
-    if (c.has_pose) {
-      for (int r = 0; r < 4; ++r)
-        for (int k = 0; k < 4; ++k) c.T(r, k) = j["T"].at(std::size_t(r)).at(std::size_t(k)).get<double>();
-      for (int k = 0; k < 3; ++k) c.scale(k) = j.at("scale").at(std::size_t(k)).get<double>();
-      c.rms_m = j.at("rms_m").get<double>();
-      c.coverage = j.at("coverage").get<double>();
-    }
-    c.lod = j.at("lod").get<int>();
-    c.tried = j.at("tried").get<std::vector<std::string>>();
-    c.crop_points = j.at("crop_points").get<std::size_t>();
-    return c;
-  } catch (const nlohmann::json::exception& e) {
-    throw DataError(where + ": malformed component row: " + e.what());
-  }
 }
 
 nlohmann::ordered_json ridge_check(const BuildingInput& b, const Library& lib, const std::vector<ComponentOutcome>& comps,
@@ -133,75 +77,6 @@ nlohmann::ordered_json ridge_check(const BuildingInput& b, const Library& lib, c
   return out;
 }
 
-nlohmann::ordered_json accuracy_against_truth(const std::vector<TruthComponent>& truth,
-                                              const std::vector<ComponentOutcome>& comps, const MeshLookup& mesh) {
-  const double tol = lod_tolerance_m(300);
-  std::vector<bool> matched(truth.size(), false);
-  int within = 0, misplaced = 0, false_placements = 0;
-  nlohmann::json errors = nlohmann::json::array();
-  nlohmann::json misplaced_ids = nlohmann::json::array(), false_ids = nlohmann::json::array();
-  for (const auto& c : comps) {
-    if (c.status != "placed") continue;
-    const Mesh& m = mesh(c.code);
-    double best = 1e300;
-    std::size_t best_i = truth.size();
-    double nearest = 1e300;
-    const Vector3d pc = c.T.topRightCorner<3, 1>();
-    for (std::size_t i = 0; i < truth.size(); ++i) {
-      nearest = std::min(nearest, (truth[i].T.topRightCorner<3, 1>() - pc).norm());
-      if (matched[i] || truth[i].code != c.code) continue;
-      const Eigen::Matrix4d D = c.T - truth[i].T;
-      double sum = 0;
-      const std::size_t step = std::max<std::size_t>(1, m.vertices.size() / 2000);
-      std::size_t n = 0;
-      for (std::size_t v = 0; v < m.vertices.size(); v += step, ++n) sum += apply(D, m.vertex(v)).squaredNorm();
-      const double err = std::sqrt(sum / double(std::max<std::size_t>(1, n)));
-      if (err < best) best = err, best_i = i;
-    }
-    if (best_i < truth.size() && best <= tol) {
-      matched[best_i] = true;
-      ++within;
-      errors.push_back(best);
-    } else if (nearest < 0.5) {
-      ++misplaced;
-      misplaced_ids.push_back(c.detection);
-    } else {
-      ++false_placements;
-      false_ids.push_back(c.detection);
-    }
-  }
-  const int missed = int(std::count(matched.begin(), matched.end(), false));
-  // Each truth component not placed within tolerance, with the detection nearest to it (if any
-  // within 0.5 m) and what became of it.
-  nlohmann::json missed_list = nlohmann::json::array();
-  for (std::size_t i = 0; i < truth.size(); ++i) {
-    if (matched[i]) continue;
-    nlohmann::json m;
-    m["truth_index"] = i;
-    m["code"] = truth[i].code;
-    const Vector3d pt = truth[i].T.topRightCorner<3, 1>();
-    const ComponentOutcome* near = nullptr;
-    double dmin = 0.5;
-    for (const auto& c : comps)
-      if (c.has_pose && (c.T.topRightCorner<3, 1>() - pt).norm() < dmin) dmin = (c.T.topRightCorner<3, 1>() - pt).norm(), near = &c;
-    if (near) m["nearest_detection"] = near->detection, m["status"] = near->status, m["placed_code"] = near->code;
-    missed_list.push_back(m);
-  }
-  nlohmann::ordered_json j;
-  j["truth_components"] = truth.size();
-  j["placed_within_lod300"] = within;
-  j["misplaced"] = misplaced;
-  j["false_placements"] = false_placements;
-  j["missed"] = missed;
-  j["fraction_within_lod300"] = truth.empty() ? 0.0 : double(within) / double(truth.size());
-  std::vector<double> e = errors.get<std::vector<double>>();
-  std::sort(e.begin(), e.end());
-  j["median_error_m"] = e.empty() ? 0.0 : e[e.size() / 2];
-  j["misplaced_detections"] = misplaced_ids;
-  j["false_placement_detections"] = false_ids;
-  j["missed_components"] = missed_list;
-  return j;
-}
 
 // ---- GLB -----------------------------------------------------------------------------------------
 

@@ -183,10 +183,9 @@ std::string photo_inputs_hash(const BuildingInput& b) {
   return sha256_hex(all);
 }
 
-nlohmann::ordered_json photo_outputs(const fs::path& dir, const BuildingInput& b, const nlohmann::ordered_json& report,
-                                     const std::vector<Detection>& detections, const std::vector<TruthComponent>& truth,
-                                     const std::vector<ComponentOutcome>& outcomes, const Library& lib,
-                                     const MeshLookup& mesh) {
+nlohmann::ordered_json photo_outputs(const fs::path& dir, const nlohmann::ordered_json& report,
+                                     const std::vector<Detection>& detections, const std::vector<ComponentOutcome>& outcomes,
+                                     const Library& lib, const MeshLookup& mesh, const OutcomeScorer* scorer) {
   nlohmann::ordered_json full = report;
   std::map<std::string, const ComponentOutcome*> by_id;
   for (const auto& o : outcomes) by_id[o.detection] = &o;
@@ -199,98 +198,12 @@ nlohmann::ordered_json photo_outputs(const fs::path& dir, const BuildingInput& b
   nlohmann::ordered_json s;
   for (const char* k : {"source", "photos", "boxed_photos", "boxes", "boxes_with_region"}) s[k] = report[k];
   s["detections"] = detections.size();
-  if (!truth.empty()) {
-    // The true components' centres (centre of the template's box, placed by T).
-    std::vector<Vector3d> centre(truth.size());
-    for (std::size_t i = 0; i < truth.size(); ++i) {
-      const Mesh& m = mesh(truth[i].code);
-      const auto [lo, hi] = m.local_bounds();
-      const Vector3d c = m.origin + 0.5 * (lo + hi).cast<double>();
-      centre[i] = truth[i].T.topLeftCorner<3, 3>() * c + truth[i].T.topRightCorner<3, 1>();
+  if (scorer) {
+    const nlohmann::ordered_json t = scorer->photos(report, detections, outcomes, lib, mesh);
+    if (!t.is_null()) {
+      s["truth"] = t;
+      full["truth"] = t;
     }
-    std::set<std::string> classes;
-    for (const auto& c : report["classes"]) classes.insert(c.get<std::string>());
-    int boxed_classes = 0, covered = 0, empty_regions = 0, placed_matched = 0, wrong_placed = 0, wrong_with_true_in_top = 0;
-    std::vector<bool> cov(truth.size(), false);
-    for (std::size_t k = 0; k < detections.size(); ++k) {
-      const Detection& d = detections[k];
-      int best = -1;
-      double best_dist = 1e300;
-      const Vector3d mid = 0.5 * (d.region.lo + d.region.hi);
-      for (std::size_t i = 0; i < truth.size(); ++i)
-        if ((centre[i].array() >= d.region.lo.array()).all() && (centre[i].array() <= d.region.hi.array()).all()) {
-          cov[i] = true;
-          if ((centre[i] - mid).norm() < best_dist) best_dist = (centre[i] - mid).norm(), best = int(i);
-        }
-      if (best < 0) {
-        ++empty_regions;
-        continue;
-      }
-      auto it = by_id.find(d.id);
-      if (it == by_id.end() || it->second->status != "placed") continue;
-      ++placed_matched;
-      const std::string& true_cls = truth[std::size_t(best)].cls;
-      std::set<std::string> top{d.code.empty() ? d.label : detector_label(lib, d.code)};
-      for (const auto& a : d.alternatives) top.insert(a.code.empty() ? a.label : detector_label(lib, a.code));
-      if (it->second->cls != true_cls) {
-        ++wrong_placed;
-        if (top.count(true_cls)) ++wrong_with_true_in_top;
-      }
-    }
-    for (std::size_t i = 0; i < truth.size(); ++i)
-      if (classes.count(truth[i].cls)) {
-        ++boxed_classes;
-        covered += cov[i] ? 1 : 0;
-      }
-    nlohmann::ordered_json t;
-    t["truth_components_of_box_classes"] = boxed_classes;
-    t["covered_by_a_region"] = covered;
-    t["regions_without_truth"] = empty_regions;
-    t["placed_on_truth"] = placed_matched;
-    t["placed_wrong_class"] = wrong_placed;
-    t["placed_wrong_class_true_in_top3"] = wrong_with_true_in_top;
-    // The exact goals, when truth.json maps the boxes to their components.
-    const nlohmann::json tj = nlohmann::json::parse(read_file(*b.truth));
-    if (tj.contains("image_boxes") && tj["image_boxes"].is_array() && tj["image_boxes"].size() == report["boxes"].get<std::size_t>()) {
-      const std::vector<int> box_truth = tj["image_boxes"].get<std::vector<int>>();
-      std::map<std::size_t, std::size_t> det_of_box;
-      for (std::size_t d = 0; d < report["detections"].size(); ++d)
-        for (const auto& x : report["detections"][d]["boxes"]) det_of_box[x.get<std::size_t>()] = d;
-      std::map<int, std::map<std::size_t, int>> votes;
-      std::set<int> boxed;
-      for (std::size_t x = 0; x < box_truth.size(); ++x) {
-        if (box_truth[x] < 0 || box_truth[x] >= int(truth.size())) continue;
-        boxed.insert(box_truth[x]);
-        if (det_of_box.count(x)) ++votes[box_truth[x]][det_of_box[x]];
-      }
-      int contained = 0, placed = 0, wrong_top3 = 0;
-      for (int ti : boxed) {
-        if (!votes.count(ti)) continue;
-        std::size_t best = 0;
-        int most = -1;
-        for (const auto& [d, n] : votes[ti])
-          if (n > most) most = n, best = d;
-        const auto& dj = report["detections"][best];
-        const Vector3d& c = centre[std::size_t(ti)];
-        bool in = true;
-        for (int a = 0; a < 3; ++a) in = in && c(a) >= dj["min"][a].get<double>() && c(a) <= dj["max"][a].get<double>();
-        contained += in ? 1 : 0;
-        auto it = by_id.find(dj["id"].get<std::string>());
-        if (it == by_id.end() || it->second->status != "placed") continue;
-        ++placed;
-        std::set<std::string> top;
-        for (const auto& r : dj["ranked"]) top.insert(r[0].get<std::string>());
-        const std::string& tc = truth[std::size_t(ti)].cls;
-        if (it->second->cls != tc && top.count(tc)) ++wrong_top3;
-      }
-      t["goals"] = {{"boxed_components", boxed.size()},
-                    {"region_contains_true_component", contained},
-                    {"fraction_contained", boxed.empty() ? 0.0 : double(contained) / double(boxed.size())},
-                    {"placed", placed},
-                    {"wrong_type_placed_true_in_top3", wrong_top3}};
-    }
-    s["truth"] = t;
-    full["truth"] = t;
   }
   write_text_atomic(dir / "photo_detections.json", full.dump(1) + "\n");
   return s;

@@ -42,18 +42,11 @@ PhotoDetections detections_from_photos(const BuildingInput& b, const PhotoRegion
 std::string photo_inputs_hash(const BuildingInput& b);
 
 // Writes DIR/photo_detections.json (the report plus the outcome of each detection) and returns
-// the summary for placements.json: detections, regions, and against truth.json when there is
-// one: truth components whose centre a region contains, regions containing none, and the type
-// check (a wrong type placed although the true class was among the detection's top three). When
-// truth.json maps every image box to its true component ("image_boxes", as `jishou synth
-// --photos` writes), "goals" measures the goals exactly: of the components that got a
-// box, those whose detection (the one holding most of their boxes) has a region containing the
-// component's centre, and among them those placed with a wrong class while the true class was
-// in the detection's top three.
-nlohmann::ordered_json photo_outputs(const std::filesystem::path& dir, const BuildingInput& b,
-                                     const nlohmann::ordered_json& report,
-                                     const std::vector<Detection>& detections, const std::vector<TruthComponent>& truth,
+// the summary for placements.json: source, photos, boxes and detections; with a scorer, also its
+// "truth" report (synth/truth_scoring.hpp: regions against the true components, the type check).
+nlohmann::ordered_json photo_outputs(const std::filesystem::path& dir, const nlohmann::ordered_json& report,
+                                     const std::vector<Detection>& detections,
                                      const std::vector<ComponentOutcome>& outcomes, const Library& lib,
-                                     const MeshLookup& mesh);
+                                     const MeshLookup& mesh, const OutcomeScorer* scorer);
 
 }  // namespace jishou

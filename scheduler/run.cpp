@@ -23,8 +23,7 @@
 #include "library/log.hpp"
 #include "library/random.hpp"
 #include "library/sha256.hpp"
-#include "library/starter_library.hpp"
-#include "scheduler/crop.hpp"
+#include "detection/crop.hpp"
 #include "scheduler/ledger.hpp"
 #include "scheduler/outputs.hpp"
 #include "scheduler/photo_input.hpp"
@@ -57,7 +56,7 @@ std::uint64_t fnv1a(const std::string& s) {
 struct BuildingPlan {
   BuildingInput input;
   std::vector<Detection> detections;
-  std::vector<TruthComponent> truth;
+  std::shared_ptr<const OutcomeScorer> scorer;  // set when the run scores truth.json (synthetic buildings)
   nlohmann::ordered_json photos;         // the photo path's report (null on the 3D path)
   std::string input_hash;
   std::map<int, ComponentOutcome> done;  // finished in an earlier run (resume)
@@ -352,7 +351,7 @@ nlohmann::ordered_json run_buildings(const RunInputs& inputs, const RunSettings&
   if (Ledger::exists(ledger_dir) && !st.resume)
     throw UsageError(fmt::format("{} already holds a run ledger ({}); give --resume to continue it, or a new --out",
                                  st.out.string(), kLedgerFile));
-  const Library lib = open_library(st.library);
+  const Library lib = load_library(st.library);
   TemplateStore store(lib);
   // Config hash: everything that changes results (not the thread count).
   nlohmann::ordered_json cfg = {{"format", "jishou-run-1"},
@@ -381,7 +380,7 @@ nlohmann::ordered_json run_buildings(const RunInputs& inputs, const RunSettings&
     p->input = load_building(dir);
     const bool from_photos = detection_source(p->input) != "3d";
     if (p->input.detections && !from_photos) p->detections = read_detections(*p->input.detections);
-    if (p->input.truth) p->truth = read_truth(*p->input.truth);
+    if (p->input.truth && st.scorer) p->scorer = st.scorer(*p->input.truth);
     p->input_hash = hash_inputs(p->input);
     const auto prev = ledger.building(p->input.id);
     const bool same = prev && prev->input_hash == p->input_hash && prev->config_hash == config_hash;
@@ -588,8 +587,8 @@ nlohmann::ordered_json run_buildings(const RunInputs& inputs, const RunSettings&
             centre = 0.5 * (blo + bhi);
           }
           pj["ridge_check"] = ridge_check(p.input, lib, current, centre);
-          if (p.input.truth) pj["accuracy"] = accuracy_against_truth(p.truth, current, mesh);
-          if (!p.photos.is_null()) pj["photos"] = photo_outputs(dir, p.input, p.photos, p.detections, p.truth, current, lib, mesh);
+          if (p.scorer) pj["accuracy"] = p.scorer->accuracy(current, mesh);
+          if (!p.photos.is_null()) pj["photos"] = photo_outputs(dir, p.photos, p.detections, current, lib, mesh, p.scorer.get());
           const int W = 960, H = 720;
           std::vector<unsigned char> image;
           if (st.preview && cloud) image = render_preview(*cloud, current, mesh, W, H);

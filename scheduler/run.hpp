@@ -17,6 +17,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "detection/outcome.hpp"
 #include "engine/acceptance.hpp"
 #include "scheduler/building_input.hpp"
 #include "scheduler/consistency.hpp"
@@ -34,7 +35,7 @@ struct RunProgress {
 struct RunSettings {
   std::filesystem::path out;
   std::filesystem::path ledger_dir;  // where ledger.sqlite lives; empty: `out` (a cluster task: node-local scratch)
-  std::optional<std::filesystem::path> library;  // default: the starter library
+  std::filesystem::path library;  // the template library folder (required)
   int threads = 0;                 // 0 = granted_cpus()
   bool resume = false;             // continue the ledger in `out`
   std::uint64_t seed = 1;
@@ -45,6 +46,7 @@ struct RunSettings {
   ConfidenceRuleSettings rule;
   RidgeInfillSettings ridge_infill;  // zou shou the detector missed, inferred from the ridge row rule
   ConsistencySettings consistency;   // a building's placements checked against each other (support, size)
+  OutcomeScorerFactory scorer;       // scores buildings that have truth.json (synth/truth_scoring.hpp); empty: none
   int buildings_in_flight = 2;     // limiter: buildings loaded at once (memory bound)
   int components_in_flight = 0;    // limiter: components registering at once; 0 = 2 × threads
   bool preview = true;             // write preview.png

@@ -12,7 +12,7 @@ file(GLOB JISHOU_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_test.cpp)
 foreach(src ${JISHOU_TESTS})
   get_filename_component(name ${src} NAME_WE)
   add_executable(${name} ${src})
-  target_link_libraries(${name} PRIVATE jishou_test_support jishou::scheduler jishou::detection jishou::kernels jishou::engine
+  target_link_libraries(${name} PRIVATE jishou_test_support jishou::synth jishou::scheduler jishou::detection jishou::kernels jishou::engine
     jishou::library GTest::gtest GTest::gtest_main TBB::tbb)
   add_dependencies(${name} jishou)
   jishou_warnings(${name})
@@ -32,3 +32,7 @@ endif()
 if(TARGET detector_test)
   target_link_libraries(detector_test PRIVATE jishou::opencv)
 endif()
+# The house's layering (README layout table): the tree passes, and an injected violation fails.
+add_test(NAME layering COMMAND bash ${PROJECT_SOURCE_DIR}/scripts/check_layering.sh ${PROJECT_SOURCE_DIR})
+add_test(NAME layering_catches_a_violation
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/layering_violation_test.sh ${PROJECT_SOURCE_DIR})

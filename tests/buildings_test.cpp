@@ -21,7 +21,7 @@
 #include "library/atomic_file.hpp"
 #include "library/error.hpp"
 #include "library/catalogue.hpp"
-#include "library/starter_library.hpp"
+#include "synth/starter_library.hpp"
 #include "scheduler/building_input.hpp"
 #include "scheduler/ledger.hpp"
 #include "tests/test_support.hpp"
@@ -438,7 +438,7 @@ TEST(RidgeRule, AZouShouTheDetectorMissedIsInferredAndPlaced) {
   const auto s = run_cli("synth --roof-type SA --grade 3 --seed 5 --no-tile-ends --false-positives 0 --perfect-detector --id hall --out '" +
                          b.string() + "' --json");
   ASSERT_EQ(s.exit_code, 0) << s.err;
-  const Library lib = open_library(std::nullopt);
+  const Library lib = starter_library();
   auto det = nlohmann::json::parse(read_file(b / "detections.json"));
   auto& list = det["detections"];
   std::string removed_code;

@@ -10,7 +10,7 @@
 #include "library/catalogue.hpp"
 #include "library/mesh_io.hpp"
 #include "library/ply.hpp"
-#include "library/starter_library.hpp"
+#include "synth/starter_library.hpp"
 #include "tests/fixtures.hpp"
 #include "tests/test_support.hpp"
 

@@ -5,14 +5,14 @@
 #include <fmt/format.h>
 #include <gtest/gtest.h>
 
-#include "library/starter_library.hpp"
+#include "synth/starter_library.hpp"
 
 using namespace jishou;
 
 namespace {
 
 const Library& starter() {
-  static const Library lib = open_library(std::nullopt);
+  static const Library lib = starter_library();
   return lib;
 }
 

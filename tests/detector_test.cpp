@@ -15,6 +15,7 @@
 #include <opencv2/imgcodecs.hpp>
 
 #include "detection/darknet_cfg.hpp"
+#include "synth/darknet_fixture.hpp"
 #include "detection/detector.hpp"
 #include "detection/image_box_io.hpp"
 #include "detection/model_manifest.hpp"
@@ -518,7 +519,7 @@ TEST(YoloDecode, RowsDecodeToTheBoxesTheyWereMadeFrom) {
                           row_for(lb, 10.5, 20.25, 30.75, 470.5, 0.7f, {0.6f, 0.0f, 0.0f}),
                           row_for(lb, 0, 0, 1, 1, 0.9f, {0.1f, 0.1f, 0.1f})})  // scores below 0.25
       data.insert(data.end(), r.begin(), r.end());
-    std::vector<Candidate> out;
+    std::vector<BoxCandidate> out;
     decode_rows(data, 3, 3, RowScores::times_objectness, lb, 0.25, out);
     ASSERT_EQ(out.size(), 2u);
     EXPECT_NEAR(out[0].x0, 100, tol);
@@ -548,7 +549,7 @@ TEST(YoloDecode, ThresholdClampAndPadding) {
                         row_for(lb, -50, 400, 100, 560, 1.0f, {0.9f}),            // crosses the corner: clamped
                         row_for(lb, 100, -70, 200, -10, 1.0f, {0.9f})})           // in the top padding: dropped
     data.insert(data.end(), r.begin(), r.end());
-  std::vector<Candidate> out;
+  std::vector<BoxCandidate> out;
   decode_rows(data, 4, 1, RowScores::times_objectness, lb, 0.5, out);
   ASSERT_EQ(out.size(), 2u);
   EXPECT_NEAR(out[0].score, 0.5001, 1e-6);
@@ -578,7 +579,7 @@ TEST(YoloDecode, RawHeadTensorWithAnchors) {
   set(1, 6, 1, 2, logit(0.7));
   const std::array<float, 2> anchors[] = {{10, 13}, {16, 30}, {33, 23}};
   const Letterbox lb = make_letterbox(96, 64, 96, 64);  // no scaling: input pixels are image pixels
-  std::vector<Candidate> out;
+  std::vector<BoxCandidate> out;
   decode_raw_head(t, H, W, C, anchors, lb, 0.25, out);
   ASSERT_EQ(out.size(), 1u);
   // cx = (2 + 0.5)·32 = 80, cy = (1 + 0.25)·32 = 40, w = 32, h = 30; float logits: 1e-5 relative.
@@ -597,8 +598,8 @@ TEST(YoloDecode, RawHeadTensorWithAnchors) {
   EXPECT_NEAR(out[0].y1, 2 * (40 + 15), 2e-3);
 }
 
-Candidate box(double x0, double y0, double x1, double y1, int cls, double score) {
-  Candidate c;
+BoxCandidate box(double x0, double y0, double x1, double y1, int cls, double score) {
+  BoxCandidate c;
   c.x0 = x0;
   c.y0 = y0;
   c.x1 = x1;
@@ -629,7 +630,7 @@ TEST(YoloNms, ClassAwareGreedy) {
 }
 
 TEST(YoloNms, DeterministicOrderWhateverTheInputOrder) {
-  std::vector<Candidate> in = {box(5, 0, 8, 3, 1, 0.7), box(0, 0, 3, 3, 0, 0.7), box(0, 5, 3, 8, 0, 0.7),
+  std::vector<BoxCandidate> in = {box(5, 0, 8, 3, 1, 0.7), box(0, 0, 3, 3, 0, 0.7), box(0, 5, 3, 8, 0, 0.7),
                                box(20, 0, 23, 3, 2, 0.9), box(40, 0, 43, 3, 0, 0.5), box(0, 0, 3, 3, 1, 0.7)};
   const auto first = class_nms(in, 0.45);
   ASSERT_EQ(first.size(), 6u);
@@ -643,7 +644,7 @@ TEST(YoloNms, DeterministicOrderWhateverTheInputOrder) {
   EXPECT_EQ(first[4].x0, 5);
   EXPECT_EQ(first[5].score, 0.5);
   // Every input order (720 permutations) gives the same output.
-  auto key = [](const Candidate& a, const Candidate& b) {
+  auto key = [](const BoxCandidate& a, const BoxCandidate& b) {
     return std::tie(a.score, a.x0, a.y0, a.cls) < std::tie(b.score, b.x0, b.y0, b.cls);
   };
   std::sort(in.begin(), in.end(), key);

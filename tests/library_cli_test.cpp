@@ -8,7 +8,7 @@
 #include "library/atomic_file.hpp"
 #include "library/catalogue.hpp"
 #include "library/mesh_io.hpp"
-#include "library/starter_library.hpp"
+#include "synth/starter_library.hpp"
 #include "tests/fixtures.hpp"
 #include "tests/test_support.hpp"
 

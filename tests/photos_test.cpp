@@ -9,10 +9,12 @@
 
 #include "detection/cameras.hpp"
 #include "detection/darknet_cfg.hpp"
+#include "synth/darknet_fixture.hpp"
+#include "synth/truth.hpp"
 #include "detection/image_box_io.hpp"
 #include "library/atomic_file.hpp"
 #include "library/catalogue.hpp"
-#include "library/starter_library.hpp"
+#include "synth/starter_library.hpp"
 #include "scheduler/building_input.hpp"
 #include "scheduler/photo_input.hpp"
 #include "test_support.hpp"
@@ -68,7 +70,7 @@ TEST_F(Photos, SynthPhotosAgreeWithTheirPosesAndTruth) {
   const std::vector<int> box_truth = truth_json.at("image_boxes").get<std::vector<int>>();
   ASSERT_EQ(box_truth.size(), boxes.boxes.size());
   const std::vector<TruthComponent> truth = read_truth(building() / "truth.json");
-  const Library lib = open_library(std::nullopt);
+  const Library lib = starter_library();
   // Every true box holds the projection of its component's centre (poses and renderings agree),
   // allowing for the simulated box noise (3 % of the size per edge) and partial occlusion.
   int inside = 0, n = 0, same_class = 0;
@@ -100,7 +102,7 @@ TEST_F(Photos, RunTakesThePhotoPathAndMeetsTheGoals) {
   const auto truth_json = nlohmann::json::parse(read_file(building() / "truth.json"));
   const std::vector<int> box_truth = truth_json.at("image_boxes").get<std::vector<int>>();
   const std::vector<TruthComponent> truth = read_truth(building() / "truth.json");
-  const Library lib = open_library(std::nullopt);
+  const Library lib = starter_library();
   // Box → merged detection; per true component, the detection holding most of its boxes.
   std::map<std::size_t, std::size_t> det_of_box;
   for (std::size_t d = 0; d < pd["detections"].size(); ++d)

@@ -8,18 +8,18 @@
 #include <nlohmann/json.hpp>
 
 #include "engine/bench_case.hpp"
-#include "engine/case_generator.hpp"
+#include "synth/case_generator.hpp"
 #include "engine/registration.hpp"
 #include "library/atomic_file.hpp"
 #include "library/catalogue.hpp"
-#include "library/starter_library.hpp"
+#include "synth/starter_library.hpp"
 #include "tests/test_support.hpp"
 
 using namespace jishou;
 
 namespace {
 const Library& starter() {
-  static const Library lib = open_library(std::nullopt);
+  static const Library lib = starter_library();
   return lib;
 }
 BenchCase make_case(const std::string& code, bool offset, std::uint64_t seed) {

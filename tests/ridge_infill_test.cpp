@@ -6,7 +6,7 @@
 #include <gtest/gtest.h>
 
 #include "library/catalogue.hpp"
-#include "library/starter_library.hpp"
+#include "synth/starter_library.hpp"
 
 using namespace jishou;
 using Eigen::Vector3d;
@@ -14,7 +14,7 @@ using Eigen::Vector3d;
 namespace {
 
 const Library& starter() {
-  static const Library lib = open_library(std::nullopt);
+  static const Library lib = starter_library();
   return lib;
 }
 

@@ -14,9 +14,9 @@
 
 #include "library/atomic_file.hpp"
 #include "library/catalogue.hpp"
-#include "library/procedural_shapes.hpp"
-#include "library/shape_stats.hpp"
-#include "library/starter_library.hpp"
+#include "synth/procedural_shapes.hpp"
+#include "synth/shape_stats.hpp"
+#include "synth/starter_library.hpp"
 #include "tests/test_support.hpp"
 
 using namespace jishou;
@@ -230,11 +230,11 @@ TEST(Starter, OpenLibraryMaterialisesTheCacheOnce) {
   test::TempDir dir;
   ::setenv("JISHOU_CACHE_DIR", (dir / "cache").c_str(), 1);
   EXPECT_EQ(starter_cache_dir(), dir / "cache" / kStarterVersion);
-  const Library a = open_library(std::nullopt);
+  const Library a = starter_library();
   EXPECT_EQ(a.entries.size(), 105u);
   EXPECT_EQ(a.dir, starter_cache_dir());
   const auto stamp = fs::last_write_time(starter_cache_dir() / kCatalogueFile);
-  const Library b = open_library(std::nullopt);  // reuses the cache
+  const Library b = starter_library();  // reuses the cache
   EXPECT_EQ(fs::last_write_time(starter_cache_dir() / kCatalogueFile), stamp);
   EXPECT_EQ(b.entries.size(), 105u);
   int entries = 0;  // no temp folders left behind
@@ -245,10 +245,10 @@ TEST(Starter, OpenLibraryMaterialisesTheCacheOnce) {
   EXPECT_EQ(entries, 1);
   // A damaged cache is rebuilt.
   test::write_bytes(starter_cache_dir() / kCatalogueFile, "{ broken");
-  const Library c = open_library(std::nullopt);
+  const Library c = starter_library();
   EXPECT_EQ(c.entries.size(), 105u);
   EXPECT_TRUE(validate_library(starter_cache_dir()).ok());
   // With a folder, that library is opened.
-  EXPECT_EQ(open_library(starter_cache_dir()).entries.size(), 105u);
+  EXPECT_EQ(load_library(starter_cache_dir()).entries.size(), 105u);
   ::unsetenv("JISHOU_CACHE_DIR");
 }

@@ -15,8 +15,9 @@
 #include "library/random.hpp"
 #include "library/cpus.hpp"
 #include "library/log.hpp"
-#include "kernels/backend.hpp"
+#include "engine/backend_choice.hpp"
 #include "tools/command_registry.hpp"
+#include "tools/library_choice.hpp"
 #include "tools/registration_report.hpp"
 
 namespace jishou::cli {
@@ -157,10 +158,10 @@ void setup(CLI::App& app, int&) {
 JISHOU_REGISTER_COMMAND(300, jishou::cli::setup);
 
 // `jishou bench-gen`: writes registration cases of the FORMAT.md layout from library templates.
-#include "engine/case_generator.hpp"
+#include "synth/case_generator.hpp"
 #include "library/catalogue.hpp"
-#include "library/starter_library.hpp"
-#include "scheduler/building_cases.hpp"
+#include "synth/building_cases.hpp"
+#include "scheduler/building_input.hpp"
 
 namespace jishou::cli {
 namespace {
@@ -172,10 +173,14 @@ struct GenOptions {
 };
 
 void run_gen(const GenOptions& o) {
-  const Library lib = open_library(o.library.empty() ? std::nullopt : std::optional<std::filesystem::path>(o.library));
+  const Library lib = cli::open_library_or_starter(o.library);
   if (lib.entries.empty()) throw DataError(lib.dir / "catalogue.json", "the library has no templates");
   if (!o.from_building.empty()) {
-    const BuildingCasesReport r = write_building_cases(lib, o.from_building, o.out);
+    const BuildingInput b = load_building(o.from_building);
+    if (!b.truth)
+      throw MissingInput(b.dir / kBuildingFile, "the building has no truth.json (only synthetic buildings can be cut into cases)");
+    if (!b.detections) throw MissingInput(b.dir / kBuildingFile, "the building has no detections file");
+    const BuildingCasesReport r = write_building_cases(lib, {b.id, b.cloud, *b.detections, *b.truth}, o.out);
     std::cout << fmt::format("{}: {} cases written, {} detections skipped (no true component of their type)\n", o.out,
                              r.cases, r.skipped);
     return;

@@ -7,18 +7,19 @@
 #include <iostream>
 #include <nlohmann/json.hpp>
 
+#include "synth/truth_scoring.hpp"
 #include "engine/bench_case.hpp"
-#include "engine/case_generator.hpp"
+#include "synth/case_generator.hpp"
 #include "engine/cloud_io.hpp"
 #include "engine/registration.hpp"
 #include "library/atomic_file.hpp"
 #include "library/catalogue.hpp"
 #include "library/cpus.hpp"
 #include "library/error.hpp"
-#include "library/starter_library.hpp"
+#include "synth/starter_library.hpp"
 #include "scheduler/building_input.hpp"
 #include "scheduler/run.hpp"
-#include "scheduler/synth.hpp"
+#include "synth/synth.hpp"
 #include "tools/command_registry.hpp"
 #include "tools/registration_report.hpp"
 
@@ -80,6 +81,7 @@ void run_demo(const DemoOptions& o) {
   RunSettings run;
   run.out = out / "results";
   run.library = out / "library";
+  run.scorer = truth_scorer_factory();
   run.threads = o.threads;
   run.seed = o.seed;
   run.resume = true;  // running the demo again reuses the finished work

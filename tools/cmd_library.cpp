@@ -9,8 +9,9 @@
 #include "library/error.hpp"
 #include "library/log.hpp"
 #include "library/mesh_io.hpp"
-#include "library/starter_library.hpp"
+#include "synth/starter_library.hpp"
 #include "tools/command_registry.hpp"
+#include "tools/library_choice.hpp"
 
 namespace {
 namespace fs = std::filesystem;
@@ -23,7 +24,7 @@ struct LibraryOption {
   void add(CLI::App* sub) {
     opt = sub->add_option("--library", dir, "Library folder (default: the starter library built into jishou)");
   }
-  Library open() const { return opt->count() ? open_library(fs::path(dir)) : open_library(std::nullopt); }
+  Library open() const { return cli::open_library_or_starter(opt->count() ? dir : std::string()); }
 };
 
 ojson names_json(const CodeName* n) {
@@ -128,7 +129,7 @@ void setup_validate(CLI::App* lib, int& exit_code) {
   sub->add_flag("--json", *json_out, "JSON report on stdout");
   sub->footer(cli::example("jishou library validate --library ./my-library"));
   sub->callback([opt, json_out, &exit_code] {
-    const fs::path dir = opt->opt->count() ? fs::path(opt->dir) : open_library(std::nullopt).dir;
+    const fs::path dir = cli::library_dir_or_starter(opt->opt->count() ? opt->dir : std::string());
     const ValidationReport rep = validate_library(dir);
     if (*json_out) {
       ojson issues = ojson::array();

@@ -11,7 +11,7 @@
 #include "library/error.hpp"
 #include "library/log.hpp"
 #include "library/mesh_io.hpp"
-#include "kernels/backend.hpp"
+#include "engine/backend_choice.hpp"
 #include "tools/command_registry.hpp"
 #include "tools/registration_report.hpp"
 #include "tools/template_source.hpp"

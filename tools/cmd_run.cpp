@@ -7,12 +7,14 @@
 #include <cstdio>
 #include <iostream>
 
+#include "synth/truth_scoring.hpp"
 #include "library/error.hpp"
 #include "library/log.hpp"
 #include "scheduler/cluster_run.hpp"
 #include "scheduler/run.hpp"
 #include "tools/cluster_report.hpp"
 #include "tools/command_registry.hpp"
+#include "tools/library_choice.hpp"
 
 namespace jishou::cli {
 namespace {
@@ -37,7 +39,8 @@ struct RunOptions {
 void run(const RunOptions& o, int& exit_code, const std::string& command) {
   RunSettings st;
   st.out = o.out;
-  if (!o.library.empty()) st.library = o.library;
+  st.library = library_dir_or_starter(o.library);
+  st.scorer = truth_scorer_factory();  // synthetic buildings (truth.json) get their accuracy
   st.threads = o.threads;
   st.resume = o.resume;
   st.seed = o.seed;

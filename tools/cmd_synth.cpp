@@ -7,9 +7,9 @@
 
 #include "library/cpus.hpp"
 #include "library/error.hpp"
-#include "library/starter_library.hpp"
-#include "scheduler/synth.hpp"
+#include "synth/synth.hpp"
 #include "tools/command_registry.hpp"
+#include "tools/library_choice.hpp"
 
 namespace jishou::cli {
 namespace {
@@ -28,7 +28,7 @@ nlohmann::json report_json(const SynthReport& r) {
 }
 
 void run(const SynthOptions& o) {
-  const Library lib = open_library(o.library.empty() ? std::nullopt : std::optional<std::filesystem::path>(o.library));
+  const Library lib = cli::open_library_or_starter(o.library);
   SynthSettings s;
   if (o.preset == "taihemen") s = gate_of_supreme_harmony();
   else if (!o.preset.empty()) throw UsageError(fmt::format("synth: unknown preset '{}' (known: taihemen)", o.preset));

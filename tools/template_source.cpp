@@ -6,7 +6,7 @@
 #include "library/codes.hpp"
 #include "library/error.hpp"
 #include "library/mesh_io.hpp"
-#include "library/starter_library.hpp"
+#include "tools/library_choice.hpp"
 #include <fmt/format.h>
 
 namespace jishou::cli {
@@ -19,7 +19,7 @@ TemplateSource resolve_template(const std::string& arg, const std::string& libra
     src.mesh = read_mesh(arg);
     return src;
   }
-  const Library lib = open_library(library_dir.empty() ? std::nullopt : std::optional<fs::path>(library_dir));
+  const Library lib = open_library_or_starter(library_dir);
   const Entry* e = lib.find(arg);
   if (!e) {
     parse_code(arg);  // a malformed code gets the schema's message naming the bad block

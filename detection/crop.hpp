@@ -1,7 +1,7 @@
 // The scan points a detection's registration sees: its region grown by a margin (the run's crop).
 #pragma once
 #include "engine/cloud.hpp"
-#include "scheduler/building_input.hpp"
+#include "detection/detections.hpp"
 
 namespace jishou {
 

@@ -1,4 +1,4 @@
-#include "kernels/opencl_backend.hpp"
+#include "engine/opencl_backend.hpp"
 
 #include <fmt/format.h>
 #include <oneapi/tbb/parallel_for.h>

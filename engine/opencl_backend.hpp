@@ -11,7 +11,7 @@
 #include "engine/feature_match.hpp"
 #include "engine/features.hpp"
 #include "engine/sac_ia.hpp"
-#include "kernels/distance_field.hpp"
+#include "engine/distance_field.hpp"
 
 namespace jishou {
 

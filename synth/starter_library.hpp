@@ -1,10 +1,10 @@
 // The starter library built into jishou: 105 procedural templates (chui shou 16, tao shou 12,
 // wen shou 18, zou shou 32, others 27), generated deterministically (same bytes at any thread
 // count), each scaled to its category's proportion rule and a plausible real size (metres, z up,
-// base at z = 0). open_library() is the `--library DIR` default of every command.
+// base at z = 0). Invented shapes, not surveyed ones: the CLI uses them only when no --library is
+// given, and says so in the log (tools/library_choice.hpp).
 #pragma once
 #include <filesystem>
-#include <optional>
 #include <vector>
 
 #include "library/catalogue.hpp"
@@ -27,14 +27,11 @@ std::vector<StarterTemplate> generate_starter_templates();
 // or empty (UsageError otherwise). Returns the library as written.
 Library write_starter_library(const std::filesystem::path& dir);
 
-// jishou's per-user cache folder: $JISHOU_CACHE_DIR, else $XDG_CACHE_HOME/jishou, else
-// ~/.cache/jishou, else a per-user folder in the temp folder.
-std::filesystem::path cache_root();
-// Cache folder of the starter library: cache_root() / kStarterVersion.
+// Cache folder of the starter library: cache_root() (library/cache_dir.hpp) / kStarterVersion.
 std::filesystem::path starter_cache_dir();
 
-// The library in `dir`, or (no dir) the starter library, materialised once into
-// starter_cache_dir() atomically (built in a temp folder, then renamed) and loaded.
-Library open_library(const std::optional<std::filesystem::path>& dir);
+// The starter library, materialised once into starter_cache_dir() atomically (built in a temp
+// folder, then renamed; a damaged copy is rebuilt) and loaded.
+Library starter_library();
 
 }  // namespace jishou

@@ -1,4 +1,4 @@
-#include "library/shape_stats.hpp"
+#include "synth/shape_stats.hpp"
 
 #include <Eigen/Geometry>
 #include <algorithm>

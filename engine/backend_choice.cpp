@@ -1,4 +1,4 @@
-#include "kernels/backend.hpp"
+#include "engine/backend_choice.hpp"
 
 #include <fmt/format.h>
 #include <oneapi/tbb/parallel_for.h>
@@ -9,7 +9,7 @@
 
 #include "engine/kdtree.hpp"
 #include "engine/robust_loss.hpp"
-#include "kernels/opencl_backend.hpp"
+#include "engine/opencl_backend.hpp"
 #include "kernels/opencl_runtime.hpp"
 #include "library/error.hpp"
 #include "library/log.hpp"

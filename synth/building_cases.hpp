@@ -4,9 +4,10 @@
 // be tuned and diagnosed on the run's own crops (`jishou bench-gen --from-building`).
 #pragma once
 #include <filesystem>
+#include <string>
 
 #include "library/catalogue.hpp"
-#include "scheduler/crop.hpp"
+#include "detection/crop.hpp"
 
 namespace jishou {
 
@@ -15,9 +16,14 @@ struct BuildingCasesReport {
   std::size_t skipped = 0;  // detections with no true component of their type inside the crop
 };
 
-// Writes OUT/<building id>_<detection id>_<code>/ for each detection of the building folder `dir`
-// (which needs truth.json and a detections file). MissingInput/DataError name the file.
-BuildingCasesReport write_building_cases(const Library& lib, const std::filesystem::path& dir,
+// What a synthetic building folder gives for cutting cases (building.toml's files, absolute).
+struct BuildingCaseInputs {
+  std::string id;                      // the building id (case names start with it)
+  std::filesystem::path cloud, detections, truth;
+};
+
+// Writes OUT/<building id>_<detection id>_<code>/ for each detection. DataError names the file.
+BuildingCasesReport write_building_cases(const Library& lib, const BuildingCaseInputs& b,
                                          const std::filesystem::path& out, const CropSettings& crop = {});
 
 }  // namespace jishou

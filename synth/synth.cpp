@@ -1,6 +1,6 @@
 // Synthetic buildings: roof geometry (slopes, ridges, eaves, corner beams), component placement
 // by the library's rules, the Embree survey and the detector simulation.
-#include "scheduler/synth.hpp"
+#include "synth/synth.hpp"
 
 #include <fmt/format.h>
 
@@ -17,7 +17,7 @@
 #include "library/codes.hpp"
 #include "library/error.hpp"
 #include "library/random.hpp"
-#include "scheduler/synth_photos.hpp"
+#include "synth/synth_photos.hpp"
 
 namespace jishou {
 namespace fs = std::filesystem;

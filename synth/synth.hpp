@@ -26,7 +26,7 @@ struct SynthSettings {
   // Detector simulation (fractions of the true components; false positives per building).
   double miss_rate = 0.02, low_confidence_rate = 0.12, wrong_class_rate = 0.06;
   int false_positives = 2;
-  // Photos (scheduler/synth_photos.hpp): rendered views, COLMAP poses and image boxes from the
+  // Photos (synth/synth_photos.hpp): rendered views, COLMAP poses and image boxes from the
   // projected truth; building.toml then names them, so `jishou run` takes the photo path.
   bool photos = false;
   int photo_width = 800, photo_height = 600;

@@ -1,4 +1,4 @@
-#include "kernels/distance_field.hpp"
+#include "engine/distance_field.hpp"
 
 #include <fmt/format.h>
 #include <oneapi/tbb/combinable.h>

@@ -4,7 +4,7 @@
 // paw, tail or horn on one side, chiral reliefs) so no mirror or half-turn maps it onto itself.
 #pragma once
 #include "library/catalogue.hpp"
-#include "library/procedural_shapes.hpp"
+#include "synth/procedural_shapes.hpp"
 #include "library/random.hpp"
 
 namespace jishou::starter {

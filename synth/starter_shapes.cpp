@@ -1,6 +1,6 @@
 // Builders of the starter templates' shapes (see starter_shapes.hpp). Units are arbitrary here
 // (a beast is about 1 high); starter_library.cpp scales each shape to its rule and real size.
-#include "library/starter_shapes.hpp"
+#include "synth/starter_shapes.hpp"
 
 #include <cmath>
 #include <numbers>

@@ -1,20 +1,19 @@
-#include "scheduler/building_cases.hpp"
+#include "synth/building_cases.hpp"
 
 #include <fmt/format.h>
 
-#include "engine/case_generator.hpp"
+#include "synth/case_generator.hpp"
 #include "engine/cloud_io.hpp"
+#include "library/mesh_io.hpp"
+#include "synth/truth.hpp"
 #include "library/error.hpp"
 
 namespace jishou {
 
-BuildingCasesReport write_building_cases(const Library& lib, const std::filesystem::path& dir,
+BuildingCasesReport write_building_cases(const Library& lib, const BuildingCaseInputs& b,
                                          const std::filesystem::path& out, const CropSettings& crop) {
-  const BuildingInput b = load_building(dir);
-  if (!b.truth) throw MissingInput(dir / kBuildingFile, "the building has no truth.json (only synthetic buildings can be cut into cases)");
-  if (!b.detections) throw MissingInput(dir / kBuildingFile, "the building has no detections file");
-  const std::vector<TruthComponent> truth = read_truth(*b.truth);
-  const std::vector<Detection> detections = read_detections(*b.detections);
+  const std::vector<TruthComponent> truth = read_truth(b.truth);
+  const std::vector<Detection> detections = read_detections(b.detections);
   const Cloud cloud = read_cloud(b.cloud);
   BuildingCasesReport report;
   for (const Detection& d : detections) {

@@ -1,4 +1,4 @@
-#include "scheduler/crop.hpp"
+#include "detection/crop.hpp"
 
 namespace jishou {
 

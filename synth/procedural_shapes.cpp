@@ -1,4 +1,4 @@
-#include "library/procedural_shapes.hpp"
+#include "synth/procedural_shapes.hpp"
 
 #include <cmath>
 #include <numbers>

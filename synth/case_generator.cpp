@@ -1,4 +1,4 @@
-#include "engine/case_generator.hpp"
+#include "synth/case_generator.hpp"
 
 #include <Eigen/Eigenvalues>
 #include <Eigen/Geometry>

@@ -1,4 +1,4 @@
-#include "scheduler/synth_photos.hpp"
+#include "synth/synth_photos.hpp"
 
 #include <fmt/format.h>
 #include <unistd.h>

@@ -1,6 +1,6 @@
 // The starter library: the list of its templates (data), scaling each raw shape to its rule and
-// size, writing the folder, and the cached default library.
-#include "library/starter_library.hpp"
+// size, writing the folder, and its cached copy.
+#include "synth/starter_library.hpp"
 
 #include <fmt/format.h>
 #include <oneapi/tbb/parallel_for.h>
@@ -8,13 +8,13 @@
 
 #include <atomic>
 #include <cmath>
-#include <cstdlib>
 
+#include "library/cache_dir.hpp"
 #include "library/error.hpp"
 #include "library/log.hpp"
 #include "library/mesh_io.hpp"
 #include "library/sha256.hpp"
-#include "library/starter_shapes.hpp"
+#include "synth/starter_shapes.hpp"
 
 namespace jishou {
 namespace fs = std::filesystem;
@@ -265,17 +265,9 @@ Library write_starter_library(const fs::path& dir) {
   return lib;
 }
 
-fs::path cache_root() {
-  if (const char* d = std::getenv("JISHOU_CACHE_DIR"); d && *d) return fs::path(d);
-  if (const char* d = std::getenv("XDG_CACHE_HOME"); d && *d) return fs::path(d) / "jishou";
-  if (const char* d = std::getenv("HOME"); d && *d) return fs::path(d) / ".cache" / "jishou";
-  return fs::temp_directory_path() / ("jishou-cache-" + std::to_string(::getuid()));
-}
-
 fs::path starter_cache_dir() { return cache_root() / kStarterVersion; }
 
-Library open_library(const std::optional<fs::path>& dir) {
-  if (dir) return load_library(*dir);
+Library starter_library() {
   const fs::path target = starter_cache_dir();
   const fs::path root = target.parent_path();
   if (fs::exists(target / kCatalogueFile)) {

@@ -1,0 +1,67 @@
+#include "detection/outcome.hpp"
+
+#include "library/error.hpp"
+
+namespace jishou {
+
+namespace {
+
+nlohmann::json mat_json(const Eigen::Matrix4d& T) {
+  nlohmann::json a = nlohmann::json::array();
+  for (int r = 0; r < 4; ++r) a.push_back({T(r, 0), T(r, 1), T(r, 2), T(r, 3)});
+  return a;
+}
+
+}  // namespace
+
+nlohmann::ordered_json outcome_to_json(const ComponentOutcome& c) {
+  nlohmann::ordered_json j;
+  j["index"] = c.index;
+  j["detection"] = c.detection;
+  j["code"] = c.code;
+  j["class"] = c.cls;
+  j["confidence"] = c.confidence;
+  j["status"] = c.status;
+  j["reason"] = c.reason;
+  if (c.has_pose) {
+    j["T"] = mat_json(c.T);
+    j["scale"] = {c.scale.x(), c.scale.y(), c.scale.z()};
+    j["rms_m"] = c.rms_m;
+    j["coverage"] = c.coverage;
+  } else {
+    j["T"] = nullptr;
+  }
+  j["lod"] = c.lod;
+  j["tried"] = c.tried;
+  j["crop_points"] = c.crop_points;
+  return j;
+}
+
+ComponentOutcome outcome_from_json(const nlohmann::json& j, const std::string& where) {
+  try {
+    ComponentOutcome c;
+    c.index = j.at("index").get<int>();
+    c.detection = j.at("detection").get<std::string>();
+    c.code = j.at("code").get<std::string>();
+    c.cls = j.at("class").get<std::string>();
+    c.confidence = j.at("confidence").get<double>();
+    c.status = j.at("status").get<std::string>();
+    c.reason = j.at("reason").get<std::string>();
+    c.has_pose = !j.at("T").is_null();
+    if (c.has_pose) {
+      for (int r = 0; r < 4; ++r)
+        for (int k = 0; k < 4; ++k) c.T(r, k) = j["T"].at(std::size_t(r)).at(std::size_t(k)).get<double>();
+      for (int k = 0; k < 3; ++k) c.scale(k) = j.at("scale").at(std::size_t(k)).get<double>();
+      c.rms_m = j.at("rms_m").get<double>();
+      c.coverage = j.at("coverage").get<double>();
+    }
+    c.lod = j.at("lod").get<int>();
+    c.tried = j.at("tried").get<std::vector<std::string>>();
+    c.crop_points = j.at("crop_points").get<std::size_t>();
+    return c;
+  } catch (const nlohmann::json::exception& e) {
+    throw DataError(where + ": malformed component row: " + e.what());
+  }
+}
+
+}  // namespace jishou

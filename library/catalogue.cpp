@@ -517,4 +517,10 @@ Entry import_template(const fs::path& library_dir, const fs::path& mesh_file, co
   return e;
 }
 
+double nominal_scale(const Entry& e, const Mesh& m) {
+  const auto [lo, hi] = m.local_bounds();
+  const double ext = double((hi - lo).maxCoeff());
+  return ext > 0 ? e.nominal_size_m / ext : 1.0;
+}
+
 }  // namespace jishou

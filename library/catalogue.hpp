@@ -143,6 +143,9 @@ std::filesystem::path mesh_path(const Library& lib, const Entry& e);
 // Reads an entry's mesh (any format read_mesh reads), checks its hash and content (no faces with
 // bad indices or non-finite corners), converts to metres and z up.
 Mesh load_mesh(const Library& lib, const Entry& e);
+// The template's nominal scale: the entry's nominal size over the mesh's largest extent (1 when
+// the mesh is empty). Registration starts from it; the run's size checks compare against it.
+double nominal_scale(const Entry& e, const Mesh& m);
 
 // Everything wrong with a library folder, one issue per problem found.
 enum class IssueKind { catalogue, bad_code, duplicate_code, bad_field, path_escape, missing_mesh, broken_mesh,

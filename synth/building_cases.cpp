@@ -36,9 +36,7 @@ BuildingCasesReport write_building_cases(const Library& lib, const BuildingCaseI
     BenchCase c;
     c.name = fmt::format("{}_{}_{}", b.id, d.id, e->code);
     c.templ = load_mesh(lib, *e);
-    const auto [mlo, mhi] = c.templ.local_bounds();
-    const double ext = double((mhi - mlo).maxCoeff());
-    const double k = ext > 0 ? e->nominal_size_m / ext : 1.0;
+    const double k = nominal_scale(*e, c.templ);
     // Template at its nominal size about its origin (FORMAT.md); the truth absorbs 1/k.
     for (auto& v : c.templ.vertices) v = ((c.templ.origin + v.cast<double>()) * k).cast<float>();
     c.templ.origin.setZero();

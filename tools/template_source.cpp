@@ -26,9 +26,7 @@ TemplateSource resolve_template(const std::string& arg, const std::string& libra
     throw DataError(fmt::format("template '{}': no such code in the library {}", arg, lib.dir.string()));
   }
   src.mesh = load_mesh(lib, *e);
-  const auto [lo, hi] = src.mesh.local_bounds();
-  const double ext = double((hi - lo).maxCoeff());
-  src.scale_prior = ext > 0 ? e->nominal_size_m / ext : 1.0;
+  src.scale_prior = nominal_scale(*e, src.mesh);
   src.tolerance_m = lod_tolerance_m(e->lod);
   src.up_axis = Eigen::Vector3d::UnitZ();  // load_mesh turns every template z up
   return src;

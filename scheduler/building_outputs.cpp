@@ -1,0 +1,123 @@
+#include "scheduler/building_outputs.hpp"
+
+#include <map>
+
+#include "library/atomic_file.hpp"
+#include "scheduler/consistency.hpp"
+#include "scheduler/outputs.hpp"
+#include "scheduler/photo_input.hpp"
+
+namespace jishou {
+namespace fs = std::filesystem;
+
+namespace {
+
+double since(std::chrono::steady_clock::time_point t) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t).count();
+}
+
+struct Counts {
+  int placed = 0, rejected = 0, skipped = 0;
+};
+Counts count(const std::vector<ComponentOutcome>& comps) {
+  Counts c;
+  for (const auto& o : comps) {
+    if (o.status == "placed") ++c.placed;
+    else if (o.status == "rejected") ++c.rejected;
+    else ++c.skipped;
+  }
+  return c;
+}
+
+// The building's placements against each other; the ledger rows follow the changed verdicts.
+void apply_consistency(BuildingResult& b, const RunSettings& st, const Library& lib, TemplateStore& store,
+                       Ledger& ledger) {
+  const auto prior = [&](const std::string& code) {
+    const Entry* e = lib.find(code);
+    return e ? nominal_scale(*e, store.mesh(code)) : 1.0;
+  };
+  const std::vector<std::size_t> changed = check_consistency(b.components, lib, prior, st.consistency);
+  if (changed.empty()) return;
+  std::map<int, LedgerComponent> rows;
+  for (auto& lc : ledger.components(b.plan.input.id)) rows[lc.index] = lc;
+  for (std::size_t i : changed) {
+    const ComponentOutcome& o = b.components[i];
+    auto it = rows.find(o.index);
+    if (it == rows.end()) continue;
+    it->second.status = o.status;
+    it->second.reason = o.reason;
+    it->second.result = outcome_to_json(o).dump();
+    ledger.add_component(it->second);
+  }
+}
+
+nlohmann::ordered_json placements_json(const BuildingResult& b, const Library& lib, const MeshLookup& mesh,
+                                       const Eigen::Vector3d& offset, const fs::path& dir) {
+  const BuildingPlan& p = b.plan;
+  nlohmann::ordered_json pj;
+  pj["building"] = p.input.id;
+  pj["name"] = p.input.name;
+  pj["roof_type"] = p.input.roof_type;
+  pj["grade"] = p.input.grade;
+  pj["status"] = b.load_error.empty() ? "done" : "failed";
+  if (!b.load_error.empty()) pj["error"] = b.load_error;
+  pj["survey_offset"] = {offset.x(), offset.y(), offset.z()};
+  pj["components"] = nlohmann::json::array();
+  for (const auto& o : b.components) pj["components"].push_back(outcome_to_json(o));
+  Eigen::Vector3d centre = offset;
+  if (b.cloud) {
+    const auto [blo, bhi] = b.cloud->bounds();
+    centre = 0.5 * (blo + bhi);
+  }
+  pj["ridge_check"] = ridge_check(p.input, lib, b.components, centre);
+  if (p.scorer) pj["accuracy"] = p.scorer->accuracy(b.components, mesh);
+  if (!p.photos.is_null())
+    pj["photos"] = photo_outputs(dir, p.photos, p.detections, b.components, lib, mesh, p.scorer.get());
+  return pj;
+}
+
+}  // namespace
+
+std::optional<nlohmann::ordered_json> finish_building(BuildingResult& b, const RunSettings& st, const Library& lib,
+                                                      TemplateStore& store, Ledger& ledger,
+                                                      const std::function<bool()>& cancelled,
+                                                      std::size_t& buildings_written) {
+  const BuildingPlan& p = b.plan;
+  const fs::path dir = st.out / p.input.id;
+  const Eigen::Vector3d offset =
+      b.cloud ? Eigen::Vector3d(b.cloud->origin.array().round().matrix()) : Eigen::Vector3d::Zero();
+  const MeshLookup mesh = [&](const std::string& code) -> const Mesh& { return store.mesh(code); };
+  apply_consistency(b, st, lib, store, ledger);
+  const nlohmann::ordered_json pj = placements_json(b, lib, mesh, offset, dir);
+  std::vector<unsigned char> image;
+  if (st.preview && b.cloud) image = render_preview(*b.cloud, b.components, mesh, kPreviewWidth, kPreviewHeight);
+  // The rendering's parallel loops run in the graph's context: when it was cancelled meanwhile
+  // the image may be cut short, so nothing of this building is written (resume redoes it).
+  if (cancelled()) return std::nullopt;
+  write_text_atomic(dir / "placements.json", pj.dump(1) + "\n");
+  write_text_atomic(dir / "roof.glb", roof_glb_bytes(p.input.id, b.components, mesh, offset));
+  if (!image.empty()) write_png_atomic(dir / "preview.png", image, kPreviewWidth, kPreviewHeight);
+  maybe_test_crash("outputs", ++buildings_written);
+  const Counts c = count(b.components);
+  LedgerBuilding lb;
+  lb.id = p.input.id;
+  lb.status = b.load_error.empty() ? "done" : "failed";
+  lb.components = int(b.components.size());
+  lb.placed = c.placed;
+  lb.rejected = c.rejected;
+  lb.skipped = c.skipped;
+  lb.seconds = since(b.start);
+  lb.error = b.load_error;
+  nlohmann::ordered_json s = {{"building", p.input.id}, {"status", lb.status},     {"components", lb.components},
+                              {"placed", c.placed},     {"rejected", c.rejected}, {"skipped", c.skipped},
+                              {"ridge_ok", pj["ridge_check"]["ok"]}};
+  if (pj.contains("accuracy")) s["accuracy"] = pj["accuracy"];
+  if (pj.contains("photos")) s["photos"] = pj["photos"];
+  if (!b.load_error.empty()) s["error"] = b.load_error;
+  lb.summary = s.dump();
+  ledger.finish_building(lb);
+  s["seconds"] = lb.seconds;
+  return s;
+}
+
+}  // namespace jishou

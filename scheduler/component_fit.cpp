@@ -1,0 +1,208 @@
+#include "scheduler/component_fit.hpp"
+
+#include <fmt/format.h>
+#include <fmt/ranges.h>
+
+#include <algorithm>
+#include <cmath>
+#include <map>
+
+#include "detection/crop.hpp"
+#include "engine/registration.hpp"
+#include "engine/sampling.hpp"
+#include "library/random.hpp"
+#include "scheduler/outputs.hpp"
+
+namespace jishou {
+
+namespace {
+
+std::uint64_t fnv1a(const std::string& s) {
+  std::uint64_t h = 0xcbf29ce484222325ull;
+  for (unsigned char c : s) h = (h ^ c) * 0x100000001b3ull;
+  return h;
+}
+
+int roof_rank(const std::string& rt) {
+  const auto t = roof_type_table();
+  for (std::size_t i = 0; i < t.size(); ++i)
+    if (rt == t[i].code) return int(i);
+  return 0;
+}
+
+// Per-axis scale freedom a rule leaves: one that fixes every ratio between the three extents (tao
+// shou: length, thickness and height) lets an instance differ from its template only by the
+// library's proportion tolerance; otherwise `fallback`. (A sleeve seen only from the front
+// otherwise shortens along the beam.)
+double aniso_bound_for(const ProportionRule& rule, double fallback) {
+  if (rule.term_count < 2) return fallback;
+  for (int t = 0; t < rule.term_count; ++t)
+    if (rule.terms[t].min_ratio != rule.terms[t].max_ratio) return fallback;
+  return std::min(fallback, kProportionTolerance);
+}
+
+// The template keeps its category's proportions (seed's Table 3): an accepted fit that distorts a
+// ruled ratio by more than st.max_proportion_change is leaning on something else, so rejected.
+void check_proportions(const Entry& e, double max_change, RegistrationResult& r) {
+  const ProportionRule& rule = proportion_rule_for(e.category);
+  for (int t = 0; t < rule.term_count && r.status == FitStatus::accepted; ++t) {
+    const double change = r.scale(int(rule.terms[t].numerator)) / r.scale(int(rule.terms[t].denominator));
+    if (std::abs(std::log(change)) > std::log(1 + max_change)) {
+      r.status = FitStatus::rejected;
+      r.reason = fmt::format("the fit changes the {} proportion ({}) by a factor {:.3f} (at most {:.0f} %)", rule.id,
+                             rule.description, change, 100 * max_change);
+    }
+  }
+}
+
+// Registers one candidate code into the crop with the run's priors (nominal scale, z up, the
+// detection's region as location prior).
+RegistrationResult fit_code(const std::string& code, const Detection& d, const Cloud& crop, double scan_spacing,
+                            std::uint64_t seed, const RunSettings& st, const Library& lib, TemplateStore& store) {
+  const Entry& e = *lib.find(code);
+  const Mesh& m = store.mesh(code);
+  RegistrationSettings rs;
+  rs.seed = seed;
+  rs.scale_prior = nominal_scale(e, m);
+  rs.acceptance.tolerance_m = lod_tolerance_m(e.lod);
+  rs.up_axis = Eigen::Vector3d::UnitZ();
+  rs.region = d.region.bounds(0);
+  rs.region_slack = st.centre_slack_fraction;
+  rs.aniso_bound = aniso_bound_for(proportion_rule_for(e.category), rs.aniso_bound);
+  auto model = store.model(code, density_bucket(scan_spacing, rs.scale_prior), st.seed);
+  RegistrationResult r = register_template(*model, crop, rs);
+  if (r.status == FitStatus::accepted) check_proportions(e, st.max_proportion_change, r);
+  return r;
+}
+
+// The outcome's type and confidence before fitting: the most confident candidate (ties by code).
+void take_top_candidate(const std::vector<Candidate>& cands, ComponentOutcome& o) {
+  if (cands.empty()) return;
+  const auto top = std::max_element(cands.begin(), cands.end(), [](const Candidate& x, const Candidate& y) {
+    return x.confidence != y.confidence ? x.confidence < y.confidence : x.code > y.code;
+  });
+  o.code = top->code;
+  o.confidence = top->confidence;
+}
+
+// The outcome after the rule: the kept fit, else the best rejected fit (most coverage) for the record.
+void take_rule_outcome(const RuleOutcome& ro, const std::map<std::string, RegistrationResult>& results,
+                       const std::vector<Candidate>& cands, const Library& lib, ComponentOutcome& o) {
+  o.tried = ro.tried;
+  o.reason = ro.reason;
+  const RegistrationResult* chosen = nullptr;
+  if (ro.status == FitStatus::accepted) {
+    o.status = "placed";
+    o.code = ro.code;
+    chosen = &results.at(ro.code);
+  } else {
+    for (const auto& code : ro.tried) {
+      const RegistrationResult& r = results.at(code);
+      if (r.has_pose && (!chosen || r.quality.coverage > chosen->quality.coverage)) {
+        chosen = &r;
+        o.code = code;
+      }
+    }
+    o.status = ro.tried.empty() ? "skipped" : "rejected";
+  }
+  for (const auto& c : cands)
+    if (c.code == o.code) o.confidence = c.confidence;
+  o.cls = detector_label(lib, o.code);
+  if (chosen && chosen->has_pose) {
+    o.has_pose = true;
+    o.T = chosen->T;
+    o.scale = chosen->scale;
+    o.rms_m = chosen->quality.rms_m;
+    o.coverage = chosen->quality.coverage;
+  }
+  o.lod = o.status == "placed" ? lod_reached(o.rms_m) : 0;
+}
+
+}  // namespace
+
+std::vector<Candidate> candidates_for(const Detection& d, const Library& lib, const std::string& roof, int grade,
+                                      std::vector<std::string>& unknown) {
+  std::map<std::string, Candidate> best;
+  const auto row = ridge_row_order();
+  auto keep = [&](const std::string& code, double conf, const std::string& type) {
+    const Entry& e = *lib.find(code);
+    if (grade > 0 && e.category == Category::zou_shou) {
+      const auto at = std::find_if(row.begin(), row.end(), [&](const BeastInfo& b) { return b.beast == e.beast; });
+      if (at != row.end() && at - row.begin() > grade) {
+        unknown.push_back(fmt::format("{} (beast {} of the row on a grade-{} roof)", code, at - row.begin(), grade));
+        return;
+      }
+    }
+    auto it = best.find(code);
+    if (it == best.end() || conf > it->second.confidence) best[code] = {code, conf, type};
+  };
+  auto add = [&](const std::string& code, const std::string& label, double conf) {
+    if (!code.empty()) {
+      if (!lib.find(code)) {
+        unknown.push_back(code);
+        return;
+      }
+      keep(code, conf, "");
+      return;
+    }
+    const DetectorClass* dc = nullptr;
+    for (const auto& c : detector_classes())
+      if (label == c.label) dc = &c;
+    std::map<int, std::vector<std::string>> by_distance;
+    for (const Entry& e : lib.entries)
+      if (dc && e.category == dc->category && e.beast == dc->beast)
+        by_distance[std::abs(roof_rank(e.code.substr(0, 2)) - roof_rank(roof))].push_back(e.code);
+    if (by_distance.empty()) {
+      unknown.push_back(label);
+      return;
+    }
+    for (const auto& c : by_distance.begin()->second) keep(c, conf, label);
+  };
+  add(d.code, d.label, d.confidence);
+  for (const auto& a : d.alternatives) add(a.code, a.label, a.confidence);
+  std::vector<Candidate> out;
+  for (const auto& [code, c] : best) out.push_back(c);
+  return out;
+}
+
+ComponentOutcome fit_component(const LoadedBuilding& b, const Detection& d, int index, const RunSettings& st,
+                               const Library& lib, TemplateStore& store) {
+  ComponentOutcome o;
+  o.index = index;
+  o.detection = d.id;
+  o.code = d.code;
+  o.confidence = d.confidence;
+  std::vector<std::string> unknown;
+  const std::vector<Candidate> cands = candidates_for(d, lib, b.input.roof_type, b.input.grade, unknown);
+  take_top_candidate(cands, o);
+  o.cls = detector_label(lib, o.code);
+  if (o.cls.empty()) o.cls = d.label;
+  if (!b.cloud) {
+    o.reason = "building not loaded: " + b.load_error;
+    return o;
+  }
+  if (cands.empty()) {
+    o.reason = fmt::format("no candidate template for the detected type ({})", fmt::join(unknown, ", "));
+    return o;
+  }
+  const Cloud crop = crop_region(*b.cloud, d.region, {st.crop_margin_fraction, st.crop_margin_m});
+  o.crop_points = crop.size();
+  if (crop.size() < kMinCropPoints) {
+    o.reason = fmt::format("only {} scan points in the region (need {})", crop.size(), kMinCropPoints);
+    return o;
+  }
+  const std::uint64_t seed = mix64(st.seed ^ fnv1a(b.input.id + "/" + d.id));
+  const double scan_spacing = median_spacing(crop, kSpacingQueries, seed);
+  std::map<std::string, RegistrationResult> results;
+  auto fit = [&](const std::string& code) -> TypeFit {
+    const RegistrationResult& r = results[code] = fit_code(code, d, crop, scan_spacing, seed, st, lib, store);
+    // Among passing types, the one whose template surface the scan supports best: a smaller
+    // template sitting inside a bigger component has the lower RMS but leaves its own parts bare.
+    return {{r.status, r.reason}, 1.0 - r.quality.coverage};
+  };
+  const RuleOutcome ro = apply_confidence_rule(cands, st.rule, fit);
+  take_rule_outcome(ro, results, cands, lib, o);
+  return o;
+}
+
+}  // namespace jishou

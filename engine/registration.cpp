@@ -17,11 +17,16 @@
 namespace jishou {
 
 namespace {
-// ICP's smallest cut-off and its grid cell, in keypoint voxels.
-constexpr double kIcpCellVoxels = 0.35;
 // Grid edge of the ICP nearest-point indexes: reaches up to 1.5 cells (≈ 1 voxel, the final
 // stage's cut-off) take the grid, longer ones the bounded k-d tree (same answers, measured fastest).
 constexpr double kIndexCellVoxels = 0.7;
+// Salts of the random streams drawn from the seed (each stage its own stream).
+constexpr std::uint64_t kSaltScorePoints = 0x5C0E, kSaltRescoring = 0xF1E, kSaltRescoringScan = 0x5CA,
+                        kSaltFinal = 0xF17E, kYawSeedIndex = 0xCE00;
+// Relative slack of the bound tests (a scale at its bound, the coverage reach).
+constexpr double kBoundSlack = 1e-6;
+// Scan extents at or below this (m) are one point; scale priors are floored here.
+constexpr double kCoincidentExtent = 1e-9, kMinScalePrior = 1e-9;
 using Clock = std::chrono::steady_clock;
 double since(Clock::time_point t0) { return std::chrono::duration<double>(Clock::now() - t0).count(); }
 
@@ -73,9 +78,10 @@ std::shared_ptr<const TemplateModel> prepare_template(const Mesh& mesh, const Te
   if (s.dense_points > 0) {
     ss.points = s.dense_points;
   } else if (s.dense_spacing > 0) {
-    ss.points = std::clamp<std::size_t>(points_for_spacing(mesh.area(), s.dense_spacing), 4000, 60000);
+    ss.points = std::clamp<std::size_t>(points_for_spacing(mesh.area(), s.dense_spacing), s.min_dense_points,
+                                        s.max_dense_points);
   } else {
-    ss.points = 20000;
+    ss.points = s.fallback_dense_points;
   }
   Mesh local = mesh;
   local.origin.setZero();
@@ -96,7 +102,7 @@ std::shared_ptr<const TemplateModel> prepare_template(const Mesh& mesh, const Te
   fs.radius = s.fpfh_radius_voxels * model->voxel;
   model->features = backend ? backend->compute_fpfh(model->keypoints, normals, key_tree, all, fs)
                             : compute_fpfh(model->keypoints, normals, key_tree, all, fs);
-  model->score_points = pick(model->dense, s.score_points, s.seed ^ 0x5C0E);
+  model->score_points = pick(model->dense, s.score_points, s.seed ^ kSaltScorePoints);
   return model;
 }
 
@@ -105,9 +111,10 @@ RegistrationResult register_template(const Mesh& mesh, const Cloud& scan, const 
   TemplateSettings ts;
   ts.seed = settings.seed;
   if (scan.size() >= 2) {
-    // Density matched to the scan: twice as dense as the scan's median spacing (template units).
-    const double spacing = median_spacing(scan, 5000, settings.seed) / std::max(1e-9, settings.scale_prior);
-    ts.dense_spacing = spacing / 2.0;
+    // Density matched to the scan: template_density times as dense as its median spacing (template units).
+    const double spacing = median_spacing(scan, settings.spacing_queries, settings.seed) /
+                           std::max(kMinScalePrior, settings.scale_prior);
+    ts.dense_spacing = spacing / settings.template_density;
   }
   auto model = prepare_template(mesh, ts, settings.backend);
   const double prep = since(t0);
@@ -117,263 +124,363 @@ RegistrationResult register_template(const Mesh& mesh, const Cloud& scan, const 
   return r;
 }
 
-RegistrationResult register_template(const TemplateModel& templ, const Cloud& scan_in,
-                                     const RegistrationSettings& settings) {
-  const auto t_start = Clock::now();
-  RegistrationResult r;
-  const auto finish = [&](FitStatus st, std::string why) {
-    r.status = st;
-    r.reason = std::move(why);
-    r.seconds.total = since(t_start);
-    return r;
-  };
+namespace {
+
+// One fit, stage by stage: local frame → shape check → scale → scan features → coarse (SAC-IA)
+// → fine starts → refined candidates → final fit → assessment. Each stage reads the state the
+// earlier ones left; derived settings are built fresh from `settings`, never written back.
+class RegistrationChain {
+ public:
+  RegistrationChain(const TemplateModel& templ, const Cloud& scan, const RegistrationSettings& settings)
+      : templ_(templ), scan_in_(scan), st_(settings), t_start_(Clock::now()) {}
+
+  RegistrationResult run() {
+    to_local_frame();
+    if (auto why = shape_problem()) return finish(FitStatus::degenerate, *why);
+    if (templ_.dense.empty() || templ_.keypoints.size() < 3)
+      return finish(FitStatus::failed, "template has too few samples");
+    auto t_stage = Clock::now();
+    estimate_start_scale();
+    if (!scan_features()) return finish(FitStatus::degenerate, "scan has fewer than 3 voxels at the feature scale");
+    r_.seconds.features = since(t_stage);
+    t_stage = Clock::now();
+    const SacIaResult coarse = coarse_stage();
+    r_.seconds.coarse = since(t_stage);
+    const std::vector<Hypothesis> starts = fine_starts(coarse);
+    if (starts.empty()) return finish(FitStatus::failed, "coarse registration found no admissible hypothesis");
+    if (st_.observer)
+      for (const Hypothesis& h : coarse.best) st_.observer("coarse", full(h.T), h.penalty);
+    t_stage = Clock::now();
+    prepare_rescoring();
+    const std::optional<Similarity> best = best_candidate(starts);
+    if (!best)
+      return finish(FitStatus::failed, fmt::format("no coarse hypothesis overlaps enough scan points{}{}",
+                                                   cs_.anchor_within ? " inside the detection's region" : "",
+                                                   st_.up_axis ? " while standing upright" : ""));
+    const double t_candidates = since(t_stage);
+    const ScalingIcpResult icp = final_fit(*best, t_candidates);
+    r_.seconds.fine = since(t_stage);
+    return assess(icp);
+  }
+
+ private:
+  RegistrationResult finish(FitStatus status, std::string why) {
+    r_.status = status;
+    r_.reason = std::move(why);
+    record_derived();
+    r_.seconds.total = since(t_start_);
+    return r_;
+  }
+
   // 1. Local frame: subtract the scan centroid in double before any float work.
-  std::vector<Eigen::Vector3f> scan;
-  scan.reserve(scan_in.size());
-  Eigen::Vector3d origin = Eigen::Vector3d::Zero();
-  for (std::size_t i = 0; i < scan_in.size(); ++i) origin += scan_in.points[i].cast<double>();
-  if (scan_in.size() > 0) origin /= double(scan_in.size());
-  for (const auto& p : scan_in.points) scan.push_back((p.cast<double>() - origin).cast<float>());
-  origin += scan_in.origin;
-  if (scan.size() < settings.min_points)
-    return finish(FitStatus::degenerate, fmt::format("only {} scan points (need {})", scan.size(), settings.min_points));
-  {
+  void to_local_frame() {
+    scan_.reserve(scan_in_.size());
+    origin_ = Eigen::Vector3d::Zero();
+    for (std::size_t i = 0; i < scan_in_.size(); ++i) origin_ += scan_in_.points[i].cast<double>();
+    if (scan_in_.size() > 0) origin_ /= double(scan_in_.size());
+    for (const auto& p : scan_in_.points) scan_.push_back((p.cast<double>() - origin_).cast<float>());
+    origin_ += scan_in_.origin;
+  }
+
+  // 2. Shape check: enough points, and a 3D spread (PCA extents) to fit a shape to.
+  std::optional<std::string> shape_problem() const {
+    if (scan_.size() < st_.min_points) return fmt::format("only {} scan points (need {})", scan_.size(), st_.min_points);
     Eigen::Matrix3d C = Eigen::Matrix3d::Zero();
-    for (const auto& p : scan) C += p.cast<double>() * p.cast<double>().transpose();
-    Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(C / double(scan.size()));
+    for (const auto& p : scan_) C += p.cast<double>() * p.cast<double>().transpose();
+    Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(C / double(scan_.size()));
     const Eigen::Vector3d ev = es.eigenvalues().cwiseMax(0.0).cwiseSqrt();
-    if (ev(2) <= 1e-9) return finish(FitStatus::degenerate, "all scan points coincide");
-    if (ev(1) < 0.01 * ev(2)) return finish(FitStatus::degenerate, "scan points are collinear");
-    if (ev(0) < 0.01 * ev(2)) return finish(FitStatus::degenerate, "scan points are planar (no 3D shape to fit)");
+    if (ev(2) <= kCoincidentExtent) return std::string("all scan points coincide");
+    if (ev(1) < st_.min_extent_ratio * ev(2)) return std::string("scan points are collinear");
+    if (ev(0) < st_.min_extent_ratio * ev(2)) return std::string("scan points are planar (no 3D shape to fit)");
+    return std::nullopt;
   }
-  if (templ.dense.empty() || templ.keypoints.size() < 3)
-    return finish(FitStatus::failed, "template has too few samples");
 
-  // 2–3. Scale: prior with bounds, robust Eq. 1 for the starting value.
-  auto t_stage = Clock::now();
-  ScaleSettings scs = settings.scale;
-  scs.prior = settings.scale_prior;
-  r.scale_estimate = estimate_scale(scan, templ.dense, scs);
-  const ScaleEstimate& se = r.scale_estimate;
-  const double s0 = se.initial;
-
-  // 4. Features on the scan at the template's voxel, scaled into scan units.
-  const double voxel = templ.voxel * s0;
-  const auto keypoints = voxel_downsample(scan, voxel);
-  if (keypoints.size() < 3) return finish(FitStatus::degenerate, "scan has fewer than 3 voxels at the feature scale");
-  KdTree key_tree(keypoints);
-  NormalSettings ns;
-  ns.max_radius = templ.settings.normal_radius_voxels * voxel;
-  std::vector<float> curvature;
-  const auto normals = estimate_normals(keypoints, key_tree, se.centre.cast<float>(), ns, &curvature);
-  std::vector<std::uint32_t> all(keypoints.size());
-  for (std::size_t i = 0; i < all.size(); ++i) all[i] = std::uint32_t(i);
-  FpfhSettings fs;
-  fs.radius = templ.settings.fpfh_radius_voxels * voxel;
-  const auto scan_features = settings.backend ? settings.backend->compute_fpfh(keypoints, normals, key_tree, all, fs)
-                                              : compute_fpfh(keypoints, normals, key_tree, all, fs);
-  SacIaSettings cs = settings.coarse;
-  const auto matches = settings.backend ? settings.backend->match_features(scan_features, templ.features, 4)
-                                        : match_features(scan_features, templ.features, 4);
-  // Scoring cloud: the scan at a third of the feature voxel (bounded cost, density-independent).
-  const auto score_scan = scan.size() > 20000 ? voxel_downsample(scan, voxel / 3) : scan;
-  KdTree score_tree(score_scan);
-  r.seconds.features = since(t_stage);
-
-  // 5. Coarse: SAC-IA.
-  t_stage = Clock::now();
-  if (!settings.coarse_absolute) {
-    cs.seed = settings.seed;
-    cs.min_sample_distance = 0.2 * templ.size * s0;
-    cs.huber_delta = voxel;
-    cs.penalty_cap = 3 * voxel;
-    cs.inlier_distance = voxel;
-    cs.scale_lo = se.lo;
-    cs.scale_hi = se.hi;
-    cs.keep = std::max(1, settings.fine_candidates);
-    cs.up_axis = settings.up_axis;
-    cs.up_any_axis = !settings.up_axis && settings.up_any_axis;
+  // 3. Scale: the prior with bounds, a robust Eq. 1 for the starting value s0.
+  void estimate_start_scale() {
+    ScaleSettings scs = st_.scale;
+    scs.prior = st_.scale_prior;
+    r_.scale_estimate = estimate_scale(scan_, templ_.dense, scs);
+    s0_ = r_.scale_estimate.initial;
+    voxel_ = templ_.voxel * s0_;
+    const auto [lo, hi] = bounds_of(templ_.dense);
+    tlo_ = lo, thi_ = hi;
+    anchor_ = 0.5 * (tlo_ + thi_).cast<double>();
   }
-  const auto [tlo, thi] = bounds_of(templ.dense);
-  const Eigen::Vector3d anchor = 0.5 * (tlo + thi).cast<double>();
-  if (settings.region) {
-    const Eigen::Vector3d grow =
-        Eigen::Vector3d::Constant(settings.region_slack * (settings.region->second - settings.region->first).maxCoeff());
-    cs.anchor = anchor;
-    cs.anchor_within = std::pair{settings.region->first - grow - origin, settings.region->second + grow - origin};
+
+  // 4. Features on the scan at the template's voxel (scaled into scan units), their matches, and
+  // the scoring cloud (a dense scan at a fraction of the voxel: bounded cost).
+  bool scan_features() {
+    keypoints_ = voxel_downsample(scan_, voxel_);
+    if (keypoints_.size() < 3) return false;
+    KdTree key_tree(keypoints_);
+    NormalSettings ns;
+    ns.max_radius = templ_.settings.normal_radius_voxels * voxel_;
+    const auto normals = estimate_normals(keypoints_, key_tree, r_.scale_estimate.centre.cast<float>(), ns, &curvature_);
+    std::vector<std::uint32_t> all(keypoints_.size());
+    for (std::size_t i = 0; i < all.size(); ++i) all[i] = std::uint32_t(i);
+    FpfhSettings fs;
+    fs.radius = templ_.settings.fpfh_radius_voxels * voxel_;
+    const ComputeBackend* be = st_.backend;
+    const auto features = be ? be->compute_fpfh(keypoints_, normals, key_tree, all, fs)
+                             : compute_fpfh(keypoints_, normals, key_tree, all, fs);
+    matches_ = be ? be->match_features(features, templ_.features, st_.feature_matches)
+                  : match_features(features, templ_.features, st_.feature_matches);
+    score_scan_ = scan_.size() > st_.score_scan_max_points ? voxel_downsample(scan_, voxel_ / st_.scales.score_voxel_divisor)
+                                                           : scan_;
+    score_tree_.emplace(score_scan_);
+    return true;
   }
-  // A pose whose template centre leaves the location prior is not this component.
-  const auto outside_prior = [&](const Similarity& T) {
-    if (!cs.anchor_within) return false;
-    const Eigen::Vector3d a = T.apply(anchor);
-    return (a.array() < cs.anchor_within->first.array()).any() || (a.array() > cs.anchor_within->second.array()).any();
-  };
-  // With an up prior, a pose that tilts the up axis past the final limit is not this component
-  // standing on its ridge (ICP from an upright start can lie down on a roof slope).
-  const auto tilt_deg = [&](const Similarity& T) {
-    return std::acos(std::clamp((T.R * settings.up_axis->normalized()).z(), -1.0, 1.0)) * 180.0 / M_PI;
-  };
-  const auto too_tilted = [&](const Similarity& T) { return settings.up_axis && tilt_deg(T) > settings.max_final_tilt_deg; };
-  const ScoreSet score_set{templ.score_points, &score_tree};
+
+  // The coarse stage's settings: the user's knobs with the derived distances, bounds and priors.
+  SacIaSettings coarse_settings() const {
+    const RegistrationScales& k = st_.scales;
+    SacIaSettings cs = st_.coarse;
+    cs.seed = st_.seed;
+    cs.min_sample_distance = k.min_sample_distance_of_size * templ_.size * s0_;
+    cs.huber_delta = k.huber_delta_voxels * voxel_;
+    cs.penalty_cap = k.penalty_cap_voxels * voxel_;
+    cs.inlier_distance = k.inlier_distance_voxels * voxel_;
+    cs.scale_lo = r_.scale_estimate.lo;
+    cs.scale_hi = r_.scale_estimate.hi;
+    cs.keep = std::max(1, st_.fine_candidates);
+    cs.up_axis = st_.up_axis;
+    cs.up_any_axis = !st_.up_axis && st_.up_any_axis;
+    if (st_.region) {
+      const Eigen::Vector3d grow =
+          Eigen::Vector3d::Constant(st_.region_slack * (st_.region->second - st_.region->first).maxCoeff());
+      cs.anchor = anchor_;
+      cs.anchor_within = std::pair{st_.region->first - grow - origin_, st_.region->second + grow - origin_};
+    }
+    return cs;
+  }
+
   // Sampling pool: keypoints that look like something on the template (best feature distance in
   // the better part) and are not flat (roof planes and ridge faces are the usual clutter).
-  std::vector<std::uint32_t> pool;
-  {
-    const double keep = settings.sample_keep_fraction;
-    const float cmin = float(settings.sample_min_curvature);
+  std::vector<std::uint32_t> sampling_pool() const {
+    std::vector<std::uint32_t> pool;
+    const float cmin = float(st_.sample_min_curvature);
     std::vector<float> d1;
-    for (std::size_t q = 0; q < keypoints.size(); ++q) d1.push_back(matches.sq_dist[q * matches.k]);
+    for (std::size_t q = 0; q < keypoints_.size(); ++q) d1.push_back(matches_.sq_dist[q * matches_.k]);
     std::vector<float> sorted = d1;
     std::sort(sorted.begin(), sorted.end());
-    const float dmax = sorted[std::min(sorted.size() - 1, std::size_t(keep * double(sorted.size())))];
-    for (std::size_t q = 0; q < keypoints.size(); ++q)
-      if (d1[q] <= dmax && curvature[q] >= cmin) pool.push_back(std::uint32_t(q));
+    const float dmax = sorted[std::min(sorted.size() - 1, std::size_t(st_.sample_keep_fraction * double(sorted.size())))];
+    for (std::size_t q = 0; q < keypoints_.size(); ++q)
+      if (d1[q] <= dmax && curvature_[q] >= cmin) pool.push_back(std::uint32_t(q));
     if (pool.size() < 3) pool.clear();
+    return pool;
   }
-  const std::unique_ptr<PoseScorer> scorer =
-      settings.backend ? settings.backend->make_scorer(score_tree, templ.score_points, cs) : nullptr;
-  const SacIaResult coarse = sac_ia(templ.keypoints, keypoints, matches, score_set, cs, pool, scorer.get());
-  r.hypotheses = coarse.evaluated;
-  log_debug("coarse: {} keypoints (scan) / {} (template), {} hypotheses, {} prerejected, inlier ratio {:.3f}{}",
-            keypoints.size(), templ.keypoints.size(), coarse.evaluated, coarse.prerejected,
-            coarse.correspondence_inliers, coarse.stopped_early ? ", stopped early" : "");
-  r.seconds.coarse = since(t_stage);
-  // Starts of the fine stage: the coarse hypotheses and, with a location prior and a known up
-  // axis, the template stood upright at the region's centre in `yaw_seeds` headings (features
-  // on a cluttered crop often miss; the region and the up axis leave only yaw to search).
-  std::vector<Hypothesis> starts = coarse.best;
-  if (settings.region && settings.up_axis && settings.yaw_seeds > 0) {
-    const Eigen::Vector3d up = settings.up_axis->normalized();
+
+  // 5. Coarse: SAC-IA.
+  SacIaResult coarse_stage() {
+    cs_ = coarse_settings();
+    coarse_derived_ = true;
+    const ScoreSet score_set{templ_.score_points, &*score_tree_};
+    const std::unique_ptr<PoseScorer> scorer =
+        st_.backend ? st_.backend->make_scorer(*score_tree_, templ_.score_points, cs_) : nullptr;
+    SacIaResult coarse = sac_ia(templ_.keypoints, keypoints_, matches_, score_set, cs_, sampling_pool(), scorer.get());
+    r_.hypotheses = coarse.evaluated;
+    log_debug("coarse: {} keypoints (scan) / {} (template), {} hypotheses, {} prerejected, inlier ratio {:.3f}{}",
+              keypoints_.size(), templ_.keypoints.size(), coarse.evaluated, coarse.prerejected,
+              coarse.correspondence_inliers, coarse.stopped_early ? ", stopped early" : "");
+    return coarse;
+  }
+
+  // 6a. Starts of the fine stage: the coarse hypotheses and, with a location prior and a known up
+  // axis, the template stood upright at the region's centre in `yaw_seeds` headings (features on
+  // a cluttered crop often miss; the region and the up axis leave only yaw to search).
+  std::vector<Hypothesis> fine_starts(const SacIaResult& coarse) const {
+    std::vector<Hypothesis> starts = coarse.best;
+    if (!(st_.region && st_.up_axis && st_.yaw_seeds > 0)) return starts;
+    const Eigen::Vector3d up = st_.up_axis->normalized();
     const Eigen::Matrix3d R0 = Eigen::Quaterniond::FromTwoVectors(up, Eigen::Vector3d::UnitZ()).toRotationMatrix();
-    const Eigen::Vector3d c = 0.5 * (cs.anchor_within->first + cs.anchor_within->second);
+    const Eigen::Vector3d c = 0.5 * (cs_.anchor_within->first + cs_.anchor_within->second);
     // Scale from the region's height over the template's height (yaw changes neither).
-    const double th = std::abs(up.dot((thi - tlo).cast<double>()));
-    const double rh = settings.region->second.z() - settings.region->first.z();
-    const double s_seed = th > 0 ? std::clamp(rh / th, se.lo, se.hi) : s0;
-    for (int k = 0; k < settings.yaw_seeds; ++k) {
+    const double th = std::abs(up.dot((thi_ - tlo_).cast<double>()));
+    const double rh = st_.region->second.z() - st_.region->first.z();
+    const double s_seed = th > 0 ? std::clamp(rh / th, r_.scale_estimate.lo, r_.scale_estimate.hi) : s0_;
+    for (int k = 0; k < st_.yaw_seeds; ++k) {
       Hypothesis h;
-      h.T.R = Eigen::AngleAxisd(2 * M_PI * k / settings.yaw_seeds, Eigen::Vector3d::UnitZ()).toRotationMatrix() * R0;
+      h.T.R = Eigen::AngleAxisd(2 * M_PI * k / st_.yaw_seeds, Eigen::Vector3d::UnitZ()).toRotationMatrix() * R0;
       h.T.s = Eigen::Vector3d::Constant(s_seed);
-      h.T.t = c - s_seed * (h.T.R * anchor);
-      h.index = 0xCE00 + std::uint64_t(k);
+      h.T.t = c - s_seed * (h.T.R * anchor_);
+      h.index = kYawSeedIndex + std::uint64_t(k);
       starts.push_back(h);
     }
+    return starts;
   }
-  if (starts.empty()) return finish(FitStatus::failed, "coarse registration found no admissible hypothesis");
-  const auto full = [&](const Similarity& T) {
+
+  // The fine stage's settings for a start: per-axis bounds around its scale, derived cut-offs.
+  ScalingIcpSettings fine_settings_for(const Similarity& T) const {
+    ScalingIcpSettings f = st_.fine;
+    const double c = T.s.mean();
+    f.scale_lo = Eigen::Vector3d::Constant(std::max(r_.scale_estimate.lo, c * (1 - st_.aniso_bound)));
+    f.scale_hi = Eigen::Vector3d::Constant(std::min(r_.scale_estimate.hi, c * (1 + st_.aniso_bound)));
+    f.max_distance = st_.scales.icp_max_distance_voxels * voxel_;
+    f.min_distance = st_.scales.icp_min_distance_voxels * voxel_;
+    return f;
+  }
+
+  // A pose whose template centre leaves the location prior is not this component.
+  bool outside_prior(const Similarity& T) const {
+    if (!cs_.anchor_within) return false;
+    const Eigen::Vector3d a = T.apply(anchor_);
+    return (a.array() < cs_.anchor_within->first.array()).any() || (a.array() > cs_.anchor_within->second.array()).any();
+  }
+  // With an up prior, a pose that tilts the up axis past the final limit is not this component
+  // standing on its ridge (ICP from an upright start can lie down on a roof slope).
+  double tilt_deg(const Similarity& T) const {
+    return std::acos(std::clamp((T.R * st_.up_axis->normalized()).z(), -1.0, 1.0)) * 180.0 / M_PI;
+  }
+  bool too_tilted(const Similarity& T) const { return st_.up_axis && tilt_deg(T) > st_.max_final_tilt_deg; }
+
+  Eigen::Matrix4d full(const Similarity& T) const {
     Eigen::Matrix4d M = Eigen::Matrix4d::Identity();
     const Eigen::Matrix3d L = T.linear();
     M.topLeftCorner<3, 3>() = L;
-    M.topRightCorner<3, 1>() = origin + T.t - L * templ.mesh_origin;
+    M.topRightCorner<3, 1>() = origin_ + T.t - L * templ_.mesh_origin;
     return M;
-  };
-  if (settings.observer)
-    for (const Hypothesis& h : coarse.best) settings.observer("coarse", full(h.T), h.penalty);
+  }
 
-  // 6. Fine: scaling ICP from the best few hypotheses, re-ranked by the Huber score.
-  t_stage = Clock::now();
-  ScalingIcpSettings fine = settings.fine;
-  const auto fine_settings_for = [&](const Similarity& T) {
-    ScalingIcpSettings f = fine;
-    if (!settings.fine_absolute) {
-      const double c = T.s.mean();
-      f.scale_lo = Eigen::Vector3d::Constant(std::max(se.lo, c * (1 - settings.aniso_bound)));
-      f.scale_hi = Eigen::Vector3d::Constant(std::min(se.hi, c * (1 + settings.aniso_bound)));
-      f.max_distance = 2 * voxel;
-      f.min_distance = kIcpCellVoxels * voxel;
-    }
-    return f;
-  };
-  SacIaSettings rescoring = cs;
-  const std::vector<Eigen::Vector3f> rescoring_points = pick(templ.dense, 1000, settings.seed ^ 0xF1E);
-  const ScoreSet rescore_set{rescoring_points, &score_tree};
+  void prepare_rescoring() {
+    rescoring_points_ = pick(templ_.dense, st_.rescoring_points, st_.seed ^ kSaltRescoring);
+    rescoring_scan_ = pick(scan_, st_.rescoring_scan_points, st_.seed ^ kSaltRescoringScan);
+  }
+
   // Scan → template term of the re-ranking, on the same scan points for every candidate: a pose
   // that shrinks into part of the component or slides onto clutter pays for the scan it leaves
   // unexplained (template → scan distances alone favour such poses).
-  const std::vector<Eigen::Vector3f> rescoring_scan = pick(scan, 1000, settings.seed ^ 0x5CA);
-  const auto scan_term = [&](const Similarity& T) {
+  double scan_term(const Similarity& T) const {
     const double s = T.s.mean();
-    const float reach = float(rescoring.penalty_cap / s);
+    const float reach = float(cs_.penalty_cap / s);
     double sum = 0;
-    for (const auto& q : rescoring_scan) {
+    for (const auto& q : rescoring_scan_) {
       const Eigen::Vector3f p = T.apply_inverse(q.cast<double>()).cast<float>();
-      const float d2 = templ.dense_index->nearest_within(p, reach).second;
-      const double d = std::isfinite(d2) ? std::sqrt(double(d2)) * s : rescoring.penalty_cap;
-      sum += huber(std::min(d, rescoring.penalty_cap), rescoring.huber_delta);
+      const float d2 = templ_.dense_index->nearest_within(p, reach).second;
+      const double d = std::isfinite(d2) ? std::sqrt(double(d2)) * s : cs_.penalty_cap;
+      sum += huber(std::min(d, cs_.penalty_cap), cs_.huber_delta);
     }
-    return sum / double(std::max<std::size_t>(1, rescoring_scan.size()));
-  };
-  Similarity best_T;
-  double best_penalty = INFINITY;
-  for (const Hypothesis& h : starts) {
-    const auto crop = crop_to_template(scan, h.T, tlo, thi, 0.1 * templ.size * s0);
-    if (crop.size() < settings.min_points) continue;
-    const auto sub = pick(crop, settings.candidate_points, settings.seed ^ h.index);
-    ScalingIcpSettings f = fine_settings_for(h.T);
-    f.max_iterations = settings.candidate_iterations;
-    f.reverse_points = std::min(f.reverse_points, settings.candidate_points);
-    f.isotropic = true;  // candidates are compared at one scale: clutter cannot squash an axis
-    f.point_to_plane = true;
-    const NearestIndex sub_index(sub, float(kIndexCellVoxels * voxel));
-    const ScalingIcpResult icp = scaling_icp(*templ.dense_index, sub, h.T, f, &sub_index, templ.dense_normals);
-    if (outside_prior(icp.T) || too_tilted(icp.T)) continue;
-    Hypothesis scored = score_pose(icp.T, rescore_set, rescoring);
-    scored.penalty += scan_term(icp.T);
-    if (settings.observer) settings.observer("refined", full(icp.T), scored.penalty);
-    if (scored.penalty < best_penalty) {
-      best_penalty = scored.penalty;
-      best_T = icp.T;
-    }
+    return sum / double(std::max<std::size_t>(1, rescoring_scan_.size()));
   }
-  if (!std::isfinite(best_penalty))
-    return finish(FitStatus::failed, fmt::format("no coarse hypothesis overlaps enough scan points{}{}",
-                                                 cs.anchor_within ? " inside the detection's region" : "",
-                                                 settings.up_axis ? " while standing upright" : ""));
-  const double t_candidates = since(t_stage);
-  const auto crop = crop_to_template(scan, best_T, tlo, thi, 0.05 * templ.size * s0);
-  const auto sub = pick(crop, settings.fine_points, settings.seed ^ 0xF17E);
-  ScalingIcpSettings f = fine_settings_for(best_T);
-  const NearestIndex sub_index(sub, float(kIndexCellVoxels * voxel));
-  {
-    // Isotropic first, then the per-axis scale from a tight cut-off.
+
+  // 6b. Refined candidates: a short isotropic ICP from each start on a crop around it, re-ranked
+  // by template → scan plus scan → template Huber terms; the best one, if any stays admissible.
+  std::optional<Similarity> best_candidate(const std::vector<Hypothesis>& starts) const {
+    const ScoreSet rescore_set{rescoring_points_, &*score_tree_};
+    std::optional<Similarity> best_T;
+    double best_penalty = INFINITY;
+    for (const Hypothesis& h : starts) {
+      const auto crop = crop_to_template(scan_, h.T, tlo_, thi_, st_.scales.candidate_crop_of_size * templ_.size * s0_);
+      if (crop.size() < st_.min_points) continue;
+      const auto sub = pick(crop, st_.candidate_points, st_.seed ^ h.index);
+      ScalingIcpSettings f = fine_settings_for(h.T);
+      f.max_iterations = st_.candidate_iterations;
+      f.reverse_points = std::min(f.reverse_points, st_.candidate_points);
+      f.isotropic = true;  // candidates are compared at one scale: clutter cannot squash an axis
+      f.point_to_plane = true;
+      const NearestIndex sub_index(sub, float(kIndexCellVoxels * voxel_));
+      const ScalingIcpResult icp = scaling_icp(*templ_.dense_index, sub, h.T, f, &sub_index, templ_.dense_normals);
+      if (outside_prior(icp.T) || too_tilted(icp.T)) continue;
+      Hypothesis scored = score_pose(icp.T, rescore_set, cs_);
+      scored.penalty += scan_term(icp.T);
+      if (st_.observer) st_.observer("refined", full(icp.T), scored.penalty);
+      if (scored.penalty < best_penalty) {
+        best_penalty = scored.penalty;
+        best_T = icp.T;
+      }
+    }
+    return best_T;
+  }
+
+  // 6c. Final fit on a tighter crop: isotropic point-to-plane, then the bounded per-axis scale
+  // from a tight cut-off.
+  ScalingIcpResult final_fit(Similarity best_T, double t_candidates) {
+    const auto crop = crop_to_template(scan_, best_T, tlo_, thi_, st_.scales.final_crop_of_size * templ_.size * s0_);
+    const auto sub = pick(crop, st_.fine_points, st_.seed ^ kSaltFinal);
+    ScalingIcpSettings f = fine_settings_for(best_T);
+    const NearestIndex sub_index(sub, float(kIndexCellVoxels * voxel_));
     ScalingIcpSettings fi = f;
     fi.isotropic = true;
     fi.point_to_plane = true;
-    const auto iso = scaling_icp(*templ.dense_index, sub, best_T, fi, &sub_index, templ.dense_normals);
+    const auto iso = scaling_icp(*templ_.dense_index, sub, best_T, fi, &sub_index, templ_.dense_normals);
     best_T = iso.T;
     log_debug("fine: candidates {:.4f} s, iso {} iterations", t_candidates, iso.iterations);
-    f.max_distance = 3 * f.min_distance;
+    f.max_distance = st_.scales.aniso_cutoff_of_min * f.min_distance;
+    const ScalingIcpResult icp = scaling_icp(*templ_.dense_index, sub, best_T, f, &sub_index);
+    r_.icp_iterations = icp.iterations;
+    log_debug("fine: aniso {} iterations", icp.iterations);
+    return icp;
   }
-  const ScalingIcpResult icp = scaling_icp(*templ.dense_index, sub, best_T, f, &sub_index);
-  r.icp_iterations = icp.iterations;
-  log_debug("fine: aniso {} iterations, total fine {:.4f} s", icp.iterations, since(t_stage));
-  r.seconds.fine = since(t_stage);
 
-  // 7. Acceptance.
-  const Similarity& T = icp.T;
-  r.quality.rms_m = icp.rms;
-  r.quality.inliers = icp.inliers;
-  r.quality.inlier_ratio = icp.inlier_ratio;
-  {
-    const float tol2 = float(settings.acceptance.tolerance_m * settings.acceptance.tolerance_m);
-    std::size_t covered = 0;
-    const float reach = float(settings.acceptance.tolerance_m * (1 + 1e-6));  // bounded search, then the exact test
-    for (const auto& p : rescoring_points) covered += score_tree.nearest_within(T.applyf(p), reach).second <= tol2;
-    r.quality.coverage = double(covered) / double(std::max<std::size_t>(1, rescoring_points.size()));
+  // What the fit derived, as far as it got (zeros for stages not reached).
+  void record_derived() {
+    DerivedSettings& d = r_.derived;
+    d.template_keypoints = templ_.keypoints.size();
+    d.template_dense_points = templ_.dense.size();
+    d.scan_keypoints = keypoints_.size();
+    d.s0 = voxel_ > 0 ? s0_ : 0;
+    d.voxel = voxel_;
+    if (!coarse_derived_) return;
+    d.min_sample_distance = cs_.min_sample_distance;
+    d.huber_delta = cs_.huber_delta;
+    d.penalty_cap = cs_.penalty_cap;
+    d.inlier_distance = cs_.inlier_distance;
+    d.icp_max_distance = st_.scales.icp_max_distance_voxels * voxel_;
+    d.icp_min_distance = st_.scales.icp_min_distance_voxels * voxel_;
   }
-  for (int j = 0; j < 3; ++j)
-    r.quality.scale_at_bound = r.quality.scale_at_bound || T.s(j) <= se.lo * (1 + 1e-6) || T.s(j) >= se.hi * (1 - 1e-6);
-  r.R = T.R;
-  r.scale = T.s;
-  r.T = full(T);
-  r.has_pose = true;
-  if (settings.observer) settings.observer("final", r.T, icp.rms);
-  if (outside_prior(T)) return finish(FitStatus::rejected, "the fit drifted out of the detection's region");
-  if (too_tilted(T))
-    return finish(FitStatus::rejected, fmt::format("the fit tilts the template's up axis by {:.1f}° (at most {:.0f}°)", tilt_deg(T),
-                                                   settings.max_final_tilt_deg));
-  const Verdict v = accept_fit(r.quality, settings.acceptance);
-  return finish(v.status, v.reason);
+
+  // 7. Assessment: quality (RMS, inliers, coverage of the template by the scan), the priors, and
+  // the acceptance against the LoD tolerance.
+  RegistrationResult assess(const ScalingIcpResult& icp) {
+    const Similarity& T = icp.T;
+    r_.quality.rms_m = icp.rms;
+    r_.quality.inliers = icp.inliers;
+    r_.quality.inlier_ratio = icp.inlier_ratio;
+    const float tol2 = float(st_.acceptance.tolerance_m * st_.acceptance.tolerance_m);
+    std::size_t covered = 0;
+    const float reach = float(st_.acceptance.tolerance_m * (1 + kBoundSlack));  // bounded search, then the exact test
+    for (const auto& p : rescoring_points_) covered += score_tree_->nearest_within(T.applyf(p), reach).second <= tol2;
+    r_.quality.coverage = double(covered) / double(std::max<std::size_t>(1, rescoring_points_.size()));
+    const ScaleEstimate& se = r_.scale_estimate;
+    for (int j = 0; j < 3; ++j)
+      r_.quality.scale_at_bound =
+          r_.quality.scale_at_bound || T.s(j) <= se.lo * (1 + kBoundSlack) || T.s(j) >= se.hi * (1 - kBoundSlack);
+    r_.R = T.R;
+    r_.scale = T.s;
+    r_.T = full(T);
+    r_.has_pose = true;
+    if (st_.observer) st_.observer("final", r_.T, icp.rms);
+    if (outside_prior(T)) return finish(FitStatus::rejected, "the fit drifted out of the detection's region");
+    if (too_tilted(T))
+      return finish(FitStatus::rejected, fmt::format("the fit tilts the template's up axis by {:.1f}° (at most {:.0f}°)",
+                                                     tilt_deg(T), st_.max_final_tilt_deg));
+    const Verdict v = accept_fit(r_.quality, st_.acceptance);
+    return finish(v.status, v.reason);
+  }
+
+  const TemplateModel& templ_;
+  const Cloud& scan_in_;
+  const RegistrationSettings& st_;
+  const Clock::time_point t_start_;
+  RegistrationResult r_;
+  std::vector<Eigen::Vector3f> scan_;  // local frame (scan centroid at 0)
+  Eigen::Vector3d origin_ = Eigen::Vector3d::Zero();  // full coordinates of the local frame
+  double s0_ = 1, voxel_ = 0;
+  Eigen::Vector3f tlo_ = Eigen::Vector3f::Zero(), thi_ = Eigen::Vector3f::Zero();  // template box
+  Eigen::Vector3d anchor_ = Eigen::Vector3d::Zero();  // its centre (the location prior's point)
+  std::vector<Eigen::Vector3f> keypoints_;
+  std::vector<float> curvature_;
+  FeatureMatches matches_;
+  std::vector<Eigen::Vector3f> score_scan_;
+  std::optional<KdTree> score_tree_;
+  SacIaSettings cs_;
+  bool coarse_derived_ = false;
+  std::vector<Eigen::Vector3f> rescoring_points_, rescoring_scan_;
+};
+
+}  // namespace
+
+RegistrationResult register_template(const TemplateModel& templ, const Cloud& scan, const RegistrationSettings& settings) {
+  return RegistrationChain(templ, scan, settings).run();
 }
 
 }  // namespace jishou

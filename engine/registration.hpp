@@ -27,8 +27,10 @@ class ComputeBackend;
 // score points. Depends only on the mesh and these settings, so it is cached per template and density.
 struct TemplateSettings {
   std::uint64_t seed = 1;
-  std::size_t dense_points = 0;      // ICP target samples; 0 = from `dense_spacing`, else 20000
+  std::size_t dense_points = 0;      // ICP target samples; 0 = from `dense_spacing`, else fallback_dense_points
   double dense_spacing = 0;          // m (template units): sample spacing of the ICP target
+  std::size_t min_dense_points = 4000, max_dense_points = 60000;  // clamp of the spacing-derived count
+  std::size_t fallback_dense_points = 20000;  // neither a count nor a spacing given
   double feature_voxel_fraction = 1.0 / 25;  // keypoint voxel = this × template size
   double normal_radius_voxels = 2.5; // PCA neighbourhood cap, in voxels
   double fpfh_radius_voxels = 5.0;   // FPFH radius, in voxels
@@ -52,14 +54,40 @@ struct TemplateModel {
 std::shared_ptr<const TemplateModel> prepare_template(const Mesh& mesh, const TemplateSettings& settings,
                                                       const ComputeBackend* backend = nullptr);
 
+// Distances the chain derives per fit from the template: its size and keypoint voxel, in scan units
+// at the starting scale s0 (voxel = template voxel × s0). Dimensionless multipliers.
+struct RegistrationScales {
+  double min_sample_distance_of_size = 0.2;  // SAC-IA: samples of a hypothesis this × size apart
+  double huber_delta_voxels = 1;             // Huber δ of every score
+  double penalty_cap_voxels = 3;             // scores cap distances here (parts the scan never saw)
+  double inlier_distance_voxels = 1;         // a correspondence agrees with a pose within this
+  double icp_max_distance_voxels = 2;        // ICP's starting cut-off
+  double icp_min_distance_voxels = 0.35;     // ICP's smallest cut-off
+  double aniso_cutoff_of_min = 3;            // the per-axis ICP starts at this × the smallest cut-off
+  double candidate_crop_of_size = 0.1;       // a candidate's scan: the template box grown by this × size
+  double final_crop_of_size = 0.05;          // the final fit's scan: the same, grown by this × size
+  double score_voxel_divisor = 3;            // a dense scan is scored at voxel / this
+};
+
 struct RegistrationSettings {
   std::uint64_t seed = 1;              // drives every random choice (printed in reports)
   double scale_prior = 1.0;            // expected template → scan scale (nominal size / mesh size)
   ScaleSettings scale;                 // bounds relative to the prior (prior itself taken from above)
-  SacIaSettings coarse;                // distances are set from the template size unless `coarse_absolute`
-  bool coarse_absolute = false;
-  ScalingIcpSettings fine;             // bounds are set from the scale estimate unless `fine_absolute`
-  bool fine_absolute = false;
+  // The stages' own knobs (iterations, batches, edge tolerance, tilt). Their distances, scale
+  // bounds, seed, priors and `keep` are derived per fit from `scales` and the fields below, into
+  // fresh copies: what is set here for those is not read. RegistrationResult::derived shows them.
+  SacIaSettings coarse;
+  ScalingIcpSettings fine;
+  RegistrationScales scales;
+  int feature_matches = 4;             // template features each scan keypoint is paired with
+  std::size_t score_scan_max_points = 20000;  // scans above this are scored on a voxel grid (scales)
+  std::size_t rescoring_points = 1000;        // template points of the refined candidates' re-ranking and the coverage
+  std::size_t rescoring_scan_points = 1000;   // scan points of the re-ranking's scan → template term
+  double min_extent_ratio = 0.01;      // scan PCA extents: a middle or smallest below this × the largest is degenerate
+  // The Mesh overload: the template sampled `template_density` times as dense as the scan's median
+  // spacing, measured on at most `spacing_queries` points.
+  double template_density = 2;
+  std::size_t spacing_queries = 5000;
   double aniso_bound = 0.15;           // per-axis scale within ±this of the coarse isotropic scale
   int fine_candidates = 3;             // coarse hypotheses refined before the best is chosen
   double sample_keep_fraction = 0.5;   // SAC-IA samples only the scan keypoints whose best feature match is in this best fraction
@@ -89,6 +117,15 @@ struct StageSeconds {
   double sampling = 0, features = 0, coarse = 0, fine = 0, total = 0;
 };
 
+// What one fit derived from its settings and data (register --json prints it).
+struct DerivedSettings {
+  double s0 = 0;                     // starting isotropic scale (scale estimate)
+  double voxel = 0;                  // scan feature voxel (m)
+  std::size_t scan_keypoints = 0, template_keypoints = 0, template_dense_points = 0;
+  double min_sample_distance = 0, huber_delta = 0, penalty_cap = 0, inlier_distance = 0;  // SAC-IA (m)
+  double icp_max_distance = 0, icp_min_distance = 0;                                     // ICP (m)
+};
+
 struct RegistrationResult {
   FitStatus status = FitStatus::failed;
   std::string reason;
@@ -100,6 +137,7 @@ struct RegistrationResult {
   int icp_iterations = 0;
   int hypotheses = 0;
   bool has_pose = false;                           // T is meaningful (false for degenerate/failed)
+  DerivedSettings derived;
   StageSeconds seconds;
 };
 

@@ -26,6 +26,18 @@ nlohmann::json registration_json(const RegistrationResult& r) {
                          {"robust", r.scale_estimate.robust},
                          {"lo", r.scale_estimate.lo},
                          {"hi", r.scale_estimate.hi}};
+  const DerivedSettings& d = r.derived;
+  j["derived"] = {{"s0", d.s0},
+                  {"voxel_m", d.voxel},
+                  {"scan_keypoints", d.scan_keypoints},
+                  {"template_keypoints", d.template_keypoints},
+                  {"template_dense_points", d.template_dense_points},
+                  {"min_sample_distance_m", d.min_sample_distance},
+                  {"huber_delta_m", d.huber_delta},
+                  {"penalty_cap_m", d.penalty_cap},
+                  {"inlier_distance_m", d.inlier_distance},
+                  {"icp_max_distance_m", d.icp_max_distance},
+                  {"icp_min_distance_m", d.icp_min_distance}};
   j["stage_seconds"] = {{"sampling", r.seconds.sampling},
                         {"features", r.seconds.features},
                         {"coarse", r.seconds.coarse},

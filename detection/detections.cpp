@@ -1,4 +1,5 @@
 #include "detection/detections.hpp"
+#include "library/json_io.hpp"
 
 #include <fmt/format.h>
 
@@ -73,13 +74,7 @@ void type_of(const nlohmann::json& j, const std::string& where, const fs::path& 
 }  // namespace
 
 std::vector<Detection> read_detections(const fs::path& file) {
-  const std::string text = read_file(file);
-  nlohmann::json j;
-  try {
-    j = nlohmann::json::parse(text);
-  } catch (const nlohmann::json::exception& e) {
-    throw DataError(file, std::string("not valid JSON: ") + e.what());
-  }
+  nlohmann::json j = read_json_file(file);
   if (!j.is_object() || !j.contains("detections") || !j["detections"].is_array())
     throw DataError(file, "expected an object with a 'detections' array");
   for (const auto& [k, v] : j.items()) {

@@ -1,4 +1,5 @@
 #include "detection/image_box_io.hpp"
+#include "library/json_io.hpp"
 
 #include <fmt/format.h>
 
@@ -91,13 +92,7 @@ ImageBoxes image_boxes_from_json(const nlohmann::json& j, const std::string& sou
 }
 
 ImageBoxes read_image_boxes(const std::filesystem::path& file) {
-  const std::string text = read_file(file);
-  nlohmann::json j;
-  try {
-    j = nlohmann::json::parse(text);
-  } catch (const nlohmann::json::exception& e) {
-    throw DataError(file, std::string("not valid JSON: ") + e.what());
-  }
+  nlohmann::json j = read_json_file(file);
   return image_boxes_from_json(j, file.string());
 }
 

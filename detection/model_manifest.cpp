@@ -1,4 +1,5 @@
 #include "detection/model_manifest.hpp"
+#include "library/json_io.hpp"
 
 #include <fmt/format.h>
 
@@ -211,13 +212,7 @@ ModelManifest parse_model_manifest(const nlohmann::json& j, const std::string& s
 }
 
 ModelManifest read_model_manifest(const fs::path& file) {
-  const std::string text = read_file(file);
-  nlohmann::json j;
-  try {
-    j = nlohmann::json::parse(text);
-  } catch (const nlohmann::json::exception& e) {
-    throw DataError(file, std::string("not valid JSON: ") + e.what());
-  }
+  nlohmann::json j = read_json_file(file);
   return parse_model_manifest(j, file.string(), file.has_parent_path() ? file.parent_path() : fs::path("."));
 }
 

@@ -1,18 +1,26 @@
 #include "detection/outcome.hpp"
 
+#include <fmt/format.h>
+
 #include "library/error.hpp"
+#include "library/json_io.hpp"
 
 namespace jishou {
 
-namespace {
-
-nlohmann::json mat_json(const Eigen::Matrix4d& T) {
-  nlohmann::json a = nlohmann::json::array();
-  for (int r = 0; r < 4; ++r) a.push_back({T(r, 0), T(r, 1), T(r, 2), T(r, 3)});
-  return a;
+const char* to_string(ComponentStatus s) {
+  switch (s) {
+    case ComponentStatus::placed: return "placed";
+    case ComponentStatus::rejected: return "rejected";
+    case ComponentStatus::skipped: return "skipped";
+  }
+  return "skipped";
 }
 
-}  // namespace
+std::optional<ComponentStatus> parse_component_status(std::string_view text) {
+  for (ComponentStatus s : {ComponentStatus::placed, ComponentStatus::rejected, ComponentStatus::skipped})
+    if (text == to_string(s)) return s;
+  return std::nullopt;
+}
 
 nlohmann::ordered_json outcome_to_json(const ComponentOutcome& c) {
   nlohmann::ordered_json j;
@@ -21,10 +29,10 @@ nlohmann::ordered_json outcome_to_json(const ComponentOutcome& c) {
   j["code"] = c.code;
   j["class"] = c.cls;
   j["confidence"] = c.confidence;
-  j["status"] = c.status;
+  j["status"] = to_string(c.status);
   j["reason"] = c.reason;
   if (c.has_pose) {
-    j["T"] = mat_json(c.T);
+    j["T"] = matrix_json(c.T);
     j["scale"] = {c.scale.x(), c.scale.y(), c.scale.z()};
     j["rms_m"] = c.rms_m;
     j["coverage"] = c.coverage;
@@ -45,7 +53,10 @@ ComponentOutcome outcome_from_json(const nlohmann::json& j, const std::string& w
     c.code = j.at("code").get<std::string>();
     c.cls = j.at("class").get<std::string>();
     c.confidence = j.at("confidence").get<double>();
-    c.status = j.at("status").get<std::string>();
+    const std::string status = j.at("status").get<std::string>();
+    const auto parsed = parse_component_status(status);
+    if (!parsed) throw DataError(fmt::format("{}: malformed component row: unknown status '{}'", where, status));
+    c.status = *parsed;
     c.reason = j.at("reason").get<std::string>();
     c.has_pose = !j.at("T").is_null();
     if (c.has_pose) {

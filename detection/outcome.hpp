@@ -7,7 +7,9 @@
 #include <filesystem>
 #include <functional>
 #include <memory>
+#include <optional>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include <nlohmann/json.hpp>
@@ -17,6 +19,17 @@
 
 namespace jishou {
 
+// A component's fate in a run: placed (accepted within its LoD), rejected (fitted, not accepted)
+// or skipped (not fitted: no candidate, too few points, the building not loaded).
+enum class ComponentStatus { placed, rejected, skipped };
+const char* to_string(ComponentStatus s);
+// The status named `text`; nullopt for any other word.
+std::optional<ComponentStatus> parse_component_status(std::string_view text);
+// In JSON a status is its word (never its number).
+NLOHMANN_JSON_SERIALIZE_ENUM(ComponentStatus, {{ComponentStatus::placed, "placed"},
+                                               {ComponentStatus::rejected, "rejected"},
+                                               {ComponentStatus::skipped, "skipped"}})
+
 // What happened to one detection.
 struct ComponentOutcome {
   int index = 0;                 // position in the detections file
@@ -24,7 +37,7 @@ struct ComponentOutcome {
   std::string code;              // the type placed, else the best type tried, else the top candidate
   std::string cls;               // detector class label of `code` (catalogue), or the entry's pinyin
   double confidence = 0;         // detector confidence of `code`
-  std::string status = "skipped";  // placed, rejected or skipped
+  ComponentStatus status = ComponentStatus::skipped;
   std::string reason;
   bool has_pose = false;         // T is a fit (placed, or the best rejected fit)
   Eigen::Matrix4d T = Eigen::Matrix4d::Identity();  // template → world, full survey coordinates

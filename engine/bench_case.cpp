@@ -1,4 +1,5 @@
 #include "engine/bench_case.hpp"
+#include "library/json_io.hpp"
 
 #include <Eigen/LU>
 #include <Eigen/SVD>
@@ -35,12 +36,7 @@ BenchCase load_bench_case(const fs::path& dir) {
   c.scan = read_cloud(dir / "scan.ply");
   const fs::path cj = dir / "case.json";
   if (fs::exists(cj)) {
-    nlohmann::json j;
-    try {
-      j = nlohmann::json::parse(read_file(cj));
-    } catch (const nlohmann::json::exception& e) {
-      throw DataError(cj, std::string("not valid JSON: ") + e.what());
-    }
+    nlohmann::json j = read_json_file(cj);
     if (j.contains("tolerance_m")) {
       if (!j["tolerance_m"].is_number() || !(j["tolerance_m"].get<double>() > 0))
         throw DataError(cj, "tolerance_m must be a positive number");

@@ -14,6 +14,16 @@ namespace jishou {
 
 namespace {
 
+// Two hypotheses are the same pose when their translations are within this × the template size
+// and their rotations within kSameRotationDeg (the kept hypotheses are distinct).
+constexpr double kSameTranslationOfSize = 0.1, kSameRotationDeg = 10.0;
+// Draws per hypothesis for samples the minimum distance apart before taking what was drawn.
+constexpr int kSampleDrawTries = 30;
+// The early stop counts a correspondence as an inlier within twice the inlier distance (squared: 4).
+constexpr float kEarlyStopInlierDistance2 = 4.0f;
+// Relative slack of the bounded searches at the cap (the exact test follows).
+constexpr float kSearchSlack = 1e-6f;
+
 struct Scored {
   Hypothesis h;
   bool valid = false;
@@ -30,7 +40,7 @@ double penalty_sum(const Similarity& T, const ScoreSet& set, const SacIaSettings
   std::size_t a = 0;
   for (std::size_t i = 0; i < set.points.size(); ++i) {
     // Beyond the cap the penalty is flat: a search bounded by it gives the same sum, faster.
-    const float d2 = set.scan_tree->nearest_within(L * set.points[i] + t, cap * (1 + 1e-6f)).second;
+    const float d2 = set.scan_tree->nearest_within(L * set.points[i] + t, cap * (1 + kSearchSlack)).second;
     if (d2 <= in2) ++a;
     sum += huber(std::min(std::sqrt(d2), cap), s.huber_delta);
     if (sum > bound) {
@@ -43,7 +53,7 @@ double penalty_sum(const Similarity& T, const ScoreSet& set, const SacIaSettings
 }
 
 bool same_pose(const Similarity& a, const Similarity& b, double size) {
-  return (a.t - b.t).norm() < 0.1 * size && rotation_angle_deg(a.R, b.R) < 10.0;
+  return (a.t - b.t).norm() < kSameTranslationOfSize * size && rotation_angle_deg(a.R, b.R) < kSameRotationDeg;
 }
 
 }  // namespace
@@ -95,7 +105,7 @@ SacIaResult sac_ia(std::span<const Eigen::Vector3f> templ_points, std::span<cons
         bool ok = true;
         for (int e = 0; e < c; ++e)
           ok = ok && (scan_keypoints[qi[c]] - scan_keypoints[qi[e]]).squaredNorm() >= min_d2;
-        if (ok || ++tries > 30) break;
+        if (ok || ++tries > kSampleDrawTries) break;
       }
     }
     Eigen::Vector3d P[3], Q[3];
@@ -205,7 +215,7 @@ SacIaResult sac_ia(std::span<const Eigen::Vector3f> templ_points, std::span<cons
       const Similarity& T = best.front().T;
       const Eigen::Matrix3f L = T.linear().cast<float>();
       const Eigen::Vector3f t = T.t.cast<float>();
-      const float in2 = float(s.inlier_distance * s.inlier_distance) * 4.0f;
+      const float in2 = float(s.inlier_distance * s.inlier_distance) * kEarlyStopInlierDistance2;
       std::size_t good = 0;
       for (std::size_t q = 0; q < nq; ++q)
         for (std::size_t j = 0; j < k; ++j)

@@ -64,6 +64,9 @@ Similarity solve_scaled_pairs(std::span<const Eigen::Vector3d> p, std::span<cons
 }
 
 namespace {
+
+// Ridge added to the point-to-plane normal equations, relative to their largest diagonal entry.
+constexpr double kNormalEquationRidge = 1e-9;
 // One Gauss–Newton step of point-to-plane ICP with one isotropic scale: residual
 // r = n'·(c·R·p + t − q) with n' = R·n_p, linearised in (ω, τ, σ) for R ← (I + [ω]×)R,
 // t ← t + τ, c ← c(1 + σ); the scale is clamped to the bounds.
@@ -84,7 +87,7 @@ Similarity point_to_plane_step(const std::vector<Eigen::Vector3d>& P, const std:
     A += J * J.transpose();
     b -= J * r;
   }
-  A.diagonal().array() += 1e-9 * (A.diagonal().maxCoeff() + 1e-30);
+  A.diagonal().array() += kNormalEquationRidge * (A.diagonal().maxCoeff() + 1e-30);
   const Eigen::Matrix<double, 7, 1> d = A.ldlt().solve(b);
   Similarity N = T;
   if (!d.allFinite()) return N;
@@ -99,6 +102,9 @@ Similarity point_to_plane_step(const std::vector<Eigen::Vector3d>& P, const std:
   return N;
 }
 }  // namespace
+
+// The cut-off has settled when it shrank by less than 0.1 % in an iteration.
+constexpr double kCutoffSettled = 0.999;
 
 ScalingIcpResult scaling_icp(const NearestIndex& templ_index, std::span<const Eigen::Vector3f> scan,
                              const Similarity& init, const ScalingIcpSettings& settings,
@@ -188,7 +194,7 @@ ScalingIcpResult scaling_icp(const NearestIndex& templ_index, std::span<const Ei
     T = next;
     result.rms = rms;
     const double next_cutoff = std::max(settings.min_distance, std::min(cutoff, settings.cutoff_rms_factor * rms));
-    const bool cutoff_settled = next_cutoff >= cutoff * 0.999;
+    const bool cutoff_settled = next_cutoff >= cutoff * kCutoffSettled;
     cutoff = next_cutoff;
     if (ds < settings.scale_stop && dr < settings.scale_stop && dt < settings.scale_stop && cutoff_settled) {
       result.converged = true;

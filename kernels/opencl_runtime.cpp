@@ -142,6 +142,11 @@ void prepare_environment() {
   });
 }
 
+void use_pocl_scratch(const std::filesystem::path& cache_dir, int threads) {
+  ::setenv("POCL_CACHE_DIR", cache_dir.c_str(), 0);
+  ::setenv("POCL_MAX_PTHREAD_COUNT", std::to_string(threads).c_str(), 0);
+}
+
 std::vector<DeviceInfo> list_devices() {
   prepare_environment();
   cl_uint np = 0;

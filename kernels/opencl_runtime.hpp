@@ -7,6 +7,7 @@
 #include <CL/cl.h>
 
 #include <cstdint>
+#include <filesystem>
 #include <map>
 #include <memory>
 #include <mutex>
@@ -47,6 +48,10 @@ const char* status_name(cl_int status);
 // a per-job folder ($TMPDIR/jishou-pocl-<uid>-<SLURM job>_<task>, else -<pid>, removed at exit)
 // unless already set. Idempotent and thread-safe; every function below calls it.
 void prepare_environment();
+// A cluster task's choice, before any OpenCL call: PoCL's cache in `cache_dir` (the task's
+// node-local scratch) and `threads` PoCL threads, each unless the user set it. The one other
+// place that decides PoCL's environment besides prepare_environment().
+void use_pocl_scratch(const std::filesystem::path& cache_dir, int threads);
 
 struct DeviceInfo {
   int platform = 0, device = 0;  // indices in clGetPlatformIDs / clGetDeviceIDs order

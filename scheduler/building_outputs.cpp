@@ -2,6 +2,7 @@
 
 #include <map>
 
+#include "detection/image_file.hpp"
 #include "library/atomic_file.hpp"
 #include "scheduler/consistency.hpp"
 #include "scheduler/outputs.hpp"
@@ -22,8 +23,8 @@ struct Counts {
 Counts count(const std::vector<ComponentOutcome>& comps) {
   Counts c;
   for (const auto& o : comps) {
-    if (o.status == "placed") ++c.placed;
-    else if (o.status == "rejected") ++c.rejected;
+    if (o.status == ComponentStatus::placed) ++c.placed;
+    else if (o.status == ComponentStatus::rejected) ++c.rejected;
     else ++c.skipped;
   }
   return c;
@@ -59,7 +60,7 @@ nlohmann::ordered_json placements_json(const BuildingResult& b, const Library& l
   pj["name"] = p.input.name;
   pj["roof_type"] = p.input.roof_type;
   pj["grade"] = p.input.grade;
-  pj["status"] = b.load_error.empty() ? "done" : "failed";
+  pj["status"] = to_string(b.load_error.empty() ? BuildingStatus::done : BuildingStatus::failed);
   if (!b.load_error.empty()) pj["error"] = b.load_error;
   pj["survey_offset"] = {offset.x(), offset.y(), offset.z()};
   pj["components"] = nlohmann::json::array();
@@ -96,19 +97,19 @@ std::optional<nlohmann::ordered_json> finish_building(BuildingResult& b, const R
   if (cancelled()) return std::nullopt;
   write_text_atomic(dir / "placements.json", pj.dump(1) + "\n");
   write_text_atomic(dir / "roof.glb", roof_glb_bytes(p.input.id, b.components, mesh, offset));
-  if (!image.empty()) write_png_atomic(dir / "preview.png", image, kPreviewWidth, kPreviewHeight);
+  if (!image.empty()) write_image_atomic(dir / "preview.png", image, kPreviewWidth, kPreviewHeight);
   maybe_test_crash("outputs", ++buildings_written);
   const Counts c = count(b.components);
   LedgerBuilding lb;
   lb.id = p.input.id;
-  lb.status = b.load_error.empty() ? "done" : "failed";
+  lb.status = b.load_error.empty() ? BuildingStatus::done : BuildingStatus::failed;
   lb.components = int(b.components.size());
   lb.placed = c.placed;
   lb.rejected = c.rejected;
   lb.skipped = c.skipped;
   lb.seconds = since(b.start);
   lb.error = b.load_error;
-  nlohmann::ordered_json s = {{"building", p.input.id}, {"status", lb.status},     {"components", lb.components},
+  nlohmann::ordered_json s = {{"building", p.input.id}, {"status", to_string(lb.status)},     {"components", lb.components},
                               {"placed", c.placed},     {"rejected", c.rejected}, {"skipped", c.skipped},
                               {"ridge_ok", pj["ridge_check"]["ok"]}};
   if (pj.contains("accuracy")) s["accuracy"] = pj["accuracy"];

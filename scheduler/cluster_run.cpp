@@ -1,4 +1,6 @@
 #include "scheduler/cluster_run.hpp"
+#include "kernels/opencl_runtime.hpp"
+#include "library/json_io.hpp"
 
 #include <fcntl.h>
 #include <unistd.h>
@@ -45,14 +47,7 @@ fs::path absolute_path(const fs::path& p) {
   return ec ? fs::absolute(p).lexically_normal() : c;
 }
 
-ojson read_json(const fs::path& file) {
-  const std::string text = read_file(file);
-  try {
-    return ojson::parse(text);
-  } catch (const nlohmann::json::exception& e) {
-    throw DataError(file, std::string("not valid JSON: ") + e.what());
-  }
-}
+ojson read_json(const fs::path& file) { return read_ordered_json_file(file); }
 
 // A field of a JSON file, DataError naming the file and the key when absent or of another type.
 template <typename T> T field(const ojson& j, const char* key, const fs::path& file) {
@@ -84,21 +79,30 @@ ojson export_ledger(const fs::path& ledger_dir) {
   Ledger l(ledger_dir, false);
   ojson runs = ojson::array();
   for (const auto& r : l.runs())
-    runs.push_back({{"id", r.id}, {"started", r.started}, {"finished", r.finished}, {"status", r.status},
+    runs.push_back({{"id", r.id}, {"started", r.started}, {"finished", r.finished}, {"status", to_string(r.status)},
                     {"command", r.command}, {"config_hash", r.config_hash}, {"threads", r.threads},
                     {"resumed", r.resumed}});
   ojson buildings = ojson::array();
   for (const auto& b : l.buildings()) {
     ojson rows = ojson::array();
     for (const auto& c : l.components(b.id))
-      rows.push_back({{"index", c.index}, {"detection", c.detection}, {"code", c.code}, {"status", c.status},
+      rows.push_back({{"index", c.index}, {"detection", c.detection}, {"code", c.code}, {"status", to_string(c.status)},
                       {"reason", c.reason}, {"result", c.result}, {"seconds", c.seconds}, {"run_id", c.run_id}});
     buildings.push_back({{"id", b.id}, {"dir", b.dir}, {"input_hash", b.input_hash}, {"config_hash", b.config_hash},
-                         {"status", b.status}, {"components", b.components}, {"placed", b.placed},
+                         {"status", to_string(b.status)}, {"components", b.components}, {"placed", b.placed},
                          {"rejected", b.rejected}, {"skipped", b.skipped}, {"seconds", b.seconds},
                          {"error", b.error}, {"summary", b.summary}, {"rows", rows}});
   }
   return {{"runs", runs}, {"buildings", buildings}};
+}
+
+// A status field of a task file, parsed; DataError naming the file for a word this version does not know.
+template <typename Parse>
+auto status_field(Parse parse, const ojson& j, const char* what, const fs::path& file) {
+  const std::string text = field<std::string>(j, "status", file);
+  const auto v = parse(text);
+  if (!v) throw DataError(file, fmt::format("unknown {} status '{}'", what, text));
+  return *v;
 }
 
 LedgerRun run_from_json(const ojson& r, const fs::path& file) {
@@ -106,7 +110,7 @@ LedgerRun run_from_json(const ojson& r, const fs::path& file) {
   lr.id = field<long long>(r, "id", file);
   lr.started = field<double>(r, "started", file);
   lr.finished = field<double>(r, "finished", file);
-  lr.status = field<std::string>(r, "status", file);
+  lr.status = status_field(parse_run_status, r, "run", file);
   lr.command = field<std::string>(r, "command", file);
   lr.config_hash = field<std::string>(r, "config_hash", file);
   lr.threads = field<int>(r, "threads", file);
@@ -120,7 +124,7 @@ LedgerBuilding building_from_json(const ojson& b, const fs::path& file) {
   lb.dir = field<std::string>(b, "dir", file);
   lb.input_hash = field<std::string>(b, "input_hash", file);
   lb.config_hash = field<std::string>(b, "config_hash", file);
-  lb.status = field<std::string>(b, "status", file);
+  lb.status = status_field(parse_building_status, b, "building", file);
   lb.components = field<int>(b, "components", file);
   lb.placed = field<int>(b, "placed", file);
   lb.rejected = field<int>(b, "rejected", file);
@@ -137,7 +141,7 @@ LedgerComponent component_from_json(const ojson& c, const std::string& building,
   lc.index = field<int>(c, "index", file);
   lc.detection = field<std::string>(c, "detection", file);
   lc.code = field<std::string>(c, "code", file);
-  lc.status = field<std::string>(c, "status", file);
+  lc.status = status_field(parse_component_status, c, "component", file);
   lc.reason = field<std::string>(c, "reason", file);
   lc.result = field<std::string>(c, "result", file);
   lc.seconds = field<double>(c, "seconds", file);
@@ -156,7 +160,7 @@ void import_buildings(const ojson& task, const fs::path& file, Ledger& l, const 
       lc.run_id = run_id(lc.run_id);
       l.add_component(lc);
     }
-    if (lb.status != "pending") l.finish_building(lb);
+    if (lb.status != BuildingStatus::pending) l.finish_building(lb);
   }
 }
 
@@ -436,8 +440,7 @@ ShardRunResult run_shard(const fs::path& input, RunSettings st, const ShardSpec&
   if (ec) throw TemporaryFailure(fmt::format("{}: cannot create the task's scratch folder: {}", scratch.string(), ec.message()));
   const int threads = st.threads > 0 ? st.threads : granted_cpus();
   st.threads = threads;
-  ::setenv("POCL_CACHE_DIR", (scratch / "pocl").c_str(), 0);
-  ::setenv("POCL_MAX_PTHREAD_COUNT", std::to_string(threads).c_str(), 0);
+  cl::use_pocl_scratch(scratch / "pocl", threads);
   if (prev) {  // the earlier attempts' rows: done buildings and finished components are not redone
     Ledger l(scratch, true);
     for (const auto& r : (*prev)["runs"]) l.add_run(run_from_json(r, tf));
@@ -576,96 +579,87 @@ ojson cluster_status(const fs::path& out_dir) {
   return j;
 }
 
-ojson gather_cluster_run(const fs::path& out_dir) {
-  const fs::path out = absolute_path(out_dir);
-  const ClusterPlan plan = read_plan(out);
-  const ojson status = cluster_status(out);
-  static std::atomic<int> counter{0};
-  const fs::path tmp = fs::temp_directory_path() / fmt::format("jishou-gather-{}-{}", ::getpid(), counter++);
-  std::error_code ec;
-  fs::remove_all(tmp, ec);
-  std::vector<ojson> per_building;
-  std::vector<ojson> failed_buildings;
+namespace {
+
+// What gather collects from the task files beside the ledger it builds.
+struct Gathered {
+  std::vector<ojson> per_building, failed_buildings, tasks;
   std::set<std::string> config_hashes;
-  std::vector<ojson> tasks;
   int threads = 0;
   double first = 0, last = 0, task_seconds = 0, component_seconds = 0;
   std::size_t rows_total = 0;
-  std::map<std::string, int> shard_of;
-  for (const auto& b : plan.buildings) shard_of[b.id] = b.shard;
-  try {
-    Ledger l(tmp, true);
-    for (int s = 0; s < plan.shards; ++s) {
-      const auto task = read_task_if_any(out, s, plan.shards);
-      const ojson& st = status["tasks"][std::size_t(s)];
-      std::set<std::string> finished;
-      if (task) {
-        const fs::path tf = task_file(out, s);
-        std::map<long long, long long> run_ids;
-        for (const auto& r : (*task)["runs"]) {
-          LedgerRun lr = run_from_json(r, tf);
-          const long long old = lr.id;
-          lr.id = 0;
-          run_ids[old] = l.add_run(lr);
-          config_hashes.insert(lr.config_hash);
-          threads = std::max(threads, lr.threads);
-          if (first == 0 || lr.started < first) first = lr.started;
-          if (lr.finished > 0) {
-            last = std::max(last, lr.finished);
-            task_seconds += lr.finished - lr.started;
-          }
-        }
-        for (const auto& b : (*task)["buildings"]) {
-          const std::string id = field<std::string>(b, "id", tf);
-          const auto it = shard_of.find(id);
-          if (it == shard_of.end() || it->second != s)
-            throw DataError(tf, fmt::format("building {} is not in shard {} of the plan", id, s));
-        }
-        import_buildings(*task, tf, l, [&](long long id) {
-          const auto it = run_ids.find(id);
-          if (it == run_ids.end()) throw DataError(tf, fmt::format("a component row names run {}, which is not in the file", id));
-          return it->second;
-        });
-        for (const auto& b : (*task)["buildings"]) {
-          for (const auto& c : b["rows"]) component_seconds += c.value("seconds", 0.0);
-          rows_total += b["rows"].size();
-          const std::string bstatus = b["status"];
-          if (bstatus == "pending") continue;
-          finished.insert(b["id"].get<std::string>());
-          ojson sum = b["summary"].get<std::string>().empty() ? ojson::object() : ojson::parse(b["summary"].get<std::string>());
-          sum["seconds"] = b["seconds"];
-          sum["shard"] = s;
-          per_building.push_back(sum);
-          if (bstatus == "failed")
-            failed_buildings.push_back({{"id", b["id"]}, {"shard", s}, {"reason", "could not be loaded: " + b["error"].get<std::string>()}});
-        }
+};
+
+// One shard's task file (when there is one) into the ledger `l` and the totals; its buildings
+// that did not finish are planned as pending (failed when the task failed).
+void gather_shard(const fs::path& out, const ClusterPlan& plan, int s, const ojson& st,
+                  const std::map<std::string, int>& shard_of, Ledger& l, Gathered& g) {
+  const auto task = read_task_if_any(out, s, plan.shards);
+  std::set<std::string> finished;
+  if (task) {
+    const fs::path tf = task_file(out, s);
+    std::map<long long, long long> run_ids;
+    for (const auto& r : (*task)["runs"]) {
+      LedgerRun lr = run_from_json(r, tf);
+      const long long old = lr.id;
+      lr.id = 0;
+      run_ids[old] = l.add_run(lr);
+      g.config_hashes.insert(lr.config_hash);
+      g.threads = std::max(g.threads, lr.threads);
+      if (g.first == 0 || lr.started < g.first) g.first = lr.started;
+      if (lr.finished > 0) {
+        g.last = std::max(g.last, lr.finished);
+        g.task_seconds += lr.finished - lr.started;
       }
-      for (const auto& id : plan.buildings_of(s)) {
-        if (finished.count(id)) continue;
-        if (!l.building(id)) {  // never started: pending, without hashes (a local --resume redoes it)
-          LedgerBuilding lb;
-          lb.id = id;
-          for (const auto& b : plan.buildings)
-            if (b.id == id) lb.dir = b.dir.string();
-          l.plan_building(lb, false);
-        }
-        per_building.push_back({{"building", id}, {"status", "pending"}, {"shard", s}});
-        if (st["state"] == "failed") {
-          std::string why = st.contains("error") ? st["error"].get<std::string>()
-                                                 : "the task ended without finishing (killed, cancelled or out of time)";
-          failed_buildings.push_back({{"id", id}, {"shard", s}, {"reason", "task failed: " + why}});
-        }
-      }
-      tasks.push_back({{"shard", s}, {"state", st["state"]}, {"job", st["job"]}, {"attempts", st["attempts"]}});
     }
-  } catch (...) {
-    fs::remove_all(tmp, ec);
-    throw;
+    for (const auto& b : (*task)["buildings"]) {
+      const std::string id = field<std::string>(b, "id", tf);
+      const auto it = shard_of.find(id);
+      if (it == shard_of.end() || it->second != s)
+        throw DataError(tf, fmt::format("building {} is not in shard {} of the plan", id, s));
+    }
+    import_buildings(*task, tf, l, [&](long long id) {
+      const auto it = run_ids.find(id);
+      if (it == run_ids.end()) throw DataError(tf, fmt::format("a component row names run {}, which is not in the file", id));
+      return it->second;
+    });
+    for (const auto& b : (*task)["buildings"]) {
+      for (const auto& c : b["rows"]) g.component_seconds += c.value("seconds", 0.0);
+      g.rows_total += b["rows"].size();
+      const std::string bstatus = b["status"];
+      if (bstatus == "pending") continue;
+      finished.insert(b["id"].get<std::string>());
+      ojson sum = b["summary"].get<std::string>().empty() ? ojson::object() : ojson::parse(b["summary"].get<std::string>());
+      sum["seconds"] = b["seconds"];
+      sum["shard"] = s;
+      g.per_building.push_back(sum);
+      if (bstatus == "failed")
+        g.failed_buildings.push_back({{"id", b["id"]}, {"shard", s}, {"reason", "could not be loaded: " + b["error"].get<std::string>()}});
+    }
   }
-  if (config_hashes.size() > 1)
-    log_warn("the tasks of {} ran with {} different settings (config hashes); the ledger holds them all",
-             out.string(), config_hashes.size());
-  // The ledger was closed above (WAL checkpointed): move it in, never leaving a stale -wal beside it.
+  for (const auto& id : plan.buildings_of(s)) {
+    if (finished.count(id)) continue;
+    if (!l.building(id)) {  // never started: pending, without hashes (a local --resume redoes it)
+      LedgerBuilding lb;
+      lb.id = id;
+      for (const auto& b : plan.buildings)
+        if (b.id == id) lb.dir = b.dir.string();
+      l.plan_building(lb, false);
+    }
+    g.per_building.push_back({{"building", id}, {"status", "pending"}, {"shard", s}});
+    if (st["state"] == "failed") {
+      std::string why = st.contains("error") ? st["error"].get<std::string>()
+                                             : "the task ended without finishing (killed, cancelled or out of time)";
+      g.failed_buildings.push_back({{"id", id}, {"shard", s}, {"reason", "task failed: " + why}});
+    }
+  }
+  g.tasks.push_back({{"shard", s}, {"state", st["state"]}, {"job", st["job"]}, {"attempts", st["attempts"]}});
+}
+
+// The gathered ledger (closed, WAL checkpointed) moved in as OUT/ledger.sqlite: copied beside it,
+// fsynced, renamed over it, never leaving a stale -wal beside it.
+void install_gathered_ledger(const fs::path& tmp, const fs::path& out) {
+  std::error_code ec;
   const fs::path staged = out / ".ledger.sqlite.gather";
   fs::copy_file(tmp / kLedgerFile, staged, fs::copy_options::overwrite_existing, ec);
   if (ec) {
@@ -680,11 +674,13 @@ ojson gather_cluster_run(const fs::path& out_dir) {
   for (const char* side : {"ledger.sqlite-wal", "ledger.sqlite-shm"}) fs::remove(out / side, ec);
   fs::rename(staged, out / kLedgerFile, ec);
   if (ec) throw TemporaryFailure(fmt::format("{}: cannot move the gathered ledger in: {}", (out / kLedgerFile).string(), ec.message()));
+}
 
-  std::sort(per_building.begin(), per_building.end(), [](const ojson& a, const ojson& b) {
+ojson gather_summary(const fs::path& out, const ClusterPlan& plan, const ojson& status, Gathered& g) {
+  std::sort(g.per_building.begin(), g.per_building.end(), [](const ojson& a, const ojson& b) {
     return a.value("building", std::string()) < b.value("building", std::string());
   });
-  const ojson totals = complex_totals(per_building);
+  const ojson totals = complex_totals(g.per_building);
   const auto& counts = status["summary"];
   ojson s;
   s["out"] = out.string();
@@ -693,26 +689,54 @@ ojson gather_cluster_run(const fs::path& out_dir) {
   s["status"] = counts["done"].get<int>() == plan.shards ? "finished" : "incomplete";
   s["shards"] = plan.shards;
   s["tasks"] = counts;
-  s["threads"] = threads;
-  const double wall = last > first ? last - first : 0.0;
+  s["threads"] = g.threads;
+  const double wall = g.last > g.first ? g.last - g.first : 0.0;
   s["seconds"] = wall;
-  s["task_seconds"] = task_seconds;
+  s["task_seconds"] = g.task_seconds;
   int finished_buildings = 0;
-  for (const auto& b : per_building)
+  for (const auto& b : g.per_building)
     if (b["status"] != "pending") ++finished_buildings;
   s["buildings"] = plan.buildings.size();
   s["buildings_finished"] = finished_buildings;
   s["components"] = totals["components"];
-  s["components_computed"] = rows_total;
+  s["components_computed"] = g.rows_total;
   s["placed"] = totals["placed"];
   s["rejected"] = totals["rejected"];
   s["skipped"] = totals["skipped"];
   s["components_per_second"] = wall > 0 ? double(totals["components"].get<int>()) / wall : 0.0;
-  s["component_seconds_mean"] = rows_total ? component_seconds / double(rows_total) : 0.0;
+  s["component_seconds_mean"] = g.rows_total ? g.component_seconds / double(g.rows_total) : 0.0;
   if (totals.contains("accuracy")) s["accuracy"] = totals["accuracy"];
-  s["failed_buildings"] = failed_buildings;
-  s["task_list"] = tasks;
-  s["per_building"] = per_building;
+  s["failed_buildings"] = g.failed_buildings;
+  s["task_list"] = g.tasks;
+  s["per_building"] = g.per_building;
+  return s;
+}
+
+}  // namespace
+
+ojson gather_cluster_run(const fs::path& out_dir) {
+  const fs::path out = absolute_path(out_dir);
+  const ClusterPlan plan = read_plan(out);
+  const ojson status = cluster_status(out);
+  static std::atomic<int> counter{0};
+  const fs::path tmp = fs::temp_directory_path() / fmt::format("jishou-gather-{}-{}", ::getpid(), counter++);
+  std::error_code ec;
+  fs::remove_all(tmp, ec);
+  std::map<std::string, int> shard_of;
+  for (const auto& b : plan.buildings) shard_of[b.id] = b.shard;
+  Gathered g;
+  try {
+    Ledger l(tmp, true);
+    for (int s = 0; s < plan.shards; ++s) gather_shard(out, plan, s, status["tasks"][std::size_t(s)], shard_of, l, g);
+  } catch (...) {
+    fs::remove_all(tmp, ec);
+    throw;
+  }
+  if (g.config_hashes.size() > 1)
+    log_warn("the tasks of {} ran with {} different settings (config hashes); the ledger holds them all",
+             out.string(), g.config_hashes.size());
+  install_gathered_ledger(tmp, out);
+  const ojson s = gather_summary(out, plan, status, g);
   write_text_atomic(out / "summary.json", s.dump(1) + "\n");
   return s;
 }

@@ -69,6 +69,7 @@ RegistrationResult fit_code(const std::string& code, const Detection& d, const C
   rs.region = d.region.bounds(0);
   rs.region_slack = st.centre_slack_fraction;
   rs.aniso_bound = aniso_bound_for(proportion_rule_for(e.category), rs.aniso_bound);
+  rs.backend = store.backend();
   auto model = store.model(code, density_bucket(scan_spacing, rs.scale_prior), st.seed);
   RegistrationResult r = register_template(*model, crop, rs);
   if (r.status == FitStatus::accepted) check_proportions(e, st.max_proportion_change, r);
@@ -92,7 +93,7 @@ void take_rule_outcome(const RuleOutcome& ro, const std::map<std::string, Regist
   o.reason = ro.reason;
   const RegistrationResult* chosen = nullptr;
   if (ro.status == FitStatus::accepted) {
-    o.status = "placed";
+    o.status = ComponentStatus::placed;
     o.code = ro.code;
     chosen = &results.at(ro.code);
   } else {
@@ -103,7 +104,7 @@ void take_rule_outcome(const RuleOutcome& ro, const std::map<std::string, Regist
         o.code = code;
       }
     }
-    o.status = ro.tried.empty() ? "skipped" : "rejected";
+    o.status = ro.tried.empty() ? ComponentStatus::skipped : ComponentStatus::rejected;
   }
   for (const auto& c : cands)
     if (c.code == o.code) o.confidence = c.confidence;
@@ -115,7 +116,7 @@ void take_rule_outcome(const RuleOutcome& ro, const std::map<std::string, Regist
     o.rms_m = chosen->quality.rms_m;
     o.coverage = chosen->quality.coverage;
   }
-  o.lod = o.status == "placed" ? lod_reached(o.rms_m) : 0;
+  o.lod = o.status == ComponentStatus::placed ? lod_reached(o.rms_m) : 0;
 }
 
 }  // namespace

@@ -6,6 +6,7 @@
 #include <vector>
 
 #include "detection/outcome.hpp"
+#include "detection/confidence_rule.hpp"
 #include "engine/acceptance.hpp"
 #include "engine/cloud.hpp"
 #include "scheduler/building_input.hpp"

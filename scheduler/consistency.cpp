@@ -12,7 +12,7 @@ namespace jishou {
 
 namespace {
 bool judged(const ComponentOutcome& c) {
-  return c.has_pose && (c.status == "placed" || (c.status == "rejected" && c.reason.rfind(kConsistencyReason, 0) == 0));
+  return c.has_pose && (c.status == ComponentStatus::placed || (c.status == ComponentStatus::rejected && c.reason.rfind(kConsistencyReason, 0) == 0));
 }
 }  // namespace
 
@@ -46,8 +46,8 @@ std::vector<std::size_t> check_consistency(std::vector<ComponentOutcome>& comps,
       else if (const double r = size_of(c) / ms; r > s.max_size_ratio || r < 1 / s.max_size_ratio)
         why = fmt::format("{}its size is {:.2f}× the median of this building's {} placed {} (one size grade per building; at most ×/÷ {:.2f})",
                           kConsistencyReason, r, members.size(), kind, s.max_size_ratio);
-      if (why.empty() || (c.status == "rejected" && c.reason == why)) continue;  // consistent, or already rejected
-      c.status = "rejected";
+      if (why.empty() || (c.status == ComponentStatus::rejected && c.reason == why)) continue;  // consistent, or already rejected
+      c.status = ComponentStatus::rejected;
       c.reason = why;
       c.lod = 0;
       changed.push_back(i);

@@ -74,6 +74,37 @@ CREATE TABLE IF NOT EXISTS components(building TEXT NOT NULL, idx INTEGER NOT NU
 
 }  // namespace
 
+const char* to_string(BuildingStatus s) {
+  switch (s) {
+    case BuildingStatus::pending: return "pending";
+    case BuildingStatus::done: return "done";
+    case BuildingStatus::failed: return "failed";
+  }
+  return "pending";
+}
+
+std::optional<BuildingStatus> parse_building_status(std::string_view text) {
+  for (BuildingStatus s : {BuildingStatus::pending, BuildingStatus::done, BuildingStatus::failed})
+    if (text == to_string(s)) return s;
+  return std::nullopt;
+}
+
+const char* to_string(RunStatus s) {
+  switch (s) {
+    case RunStatus::running: return "running";
+    case RunStatus::finished: return "finished";
+    case RunStatus::cancelled: return "cancelled";
+    case RunStatus::failed: return "failed";
+  }
+  return "running";
+}
+
+std::optional<RunStatus> parse_run_status(std::string_view text) {
+  for (RunStatus s : {RunStatus::running, RunStatus::finished, RunStatus::cancelled, RunStatus::failed})
+    if (text == to_string(s)) return s;
+  return std::nullopt;
+}
+
 bool Ledger::exists(const fs::path& out_dir) {
   std::error_code ec;
   return fs::exists(out_dir / kLedgerFile, ec);
@@ -139,23 +170,30 @@ long long Ledger::add_run(const LedgerRun& r) {
   if (r.id > 0) s.bind(1, r.id);  // unbound: NULL, a new id
   s.bind(2, r.started);
   if (r.finished > 0) s.bind(3, r.finished);
-  s.bind(4, r.status).bind(5, r.command).bind(6, r.config_hash).bind(7, r.threads).bind(8, r.resumed ? 1 : 0).step();
+  s.bind(4, to_string(r.status)).bind(5, r.command).bind(6, r.config_hash).bind(7, r.threads).bind(8, r.resumed ? 1 : 0).step();
   return sqlite3_last_insert_rowid(db_);
 }
 
-void Ledger::end_run(long long run_id, const std::string& status) {
+void Ledger::end_run(long long run_id, RunStatus status) {
   Stmt s(db_, file_, "UPDATE runs SET finished = ?, status = ? WHERE id = ?");
-  s.bind(1, now_s()).bind(2, status).bind(3, run_id).step();
+  s.bind(1, now_s()).bind(2, to_string(status)).bind(3, run_id).step();
 }
 
 namespace {
-LedgerBuilding building_row(const Stmt& s) {
+// A status column's value, or DataError naming the ledger: a status this version does not know.
+template <typename T>
+T status_of(std::optional<T> v, const fs::path& file, const char* what, const std::string& text) {
+  if (!v) throw DataError(file, fmt::format("not a jishou ledger: unknown {} status '{}'", what, text));
+  return *v;
+}
+
+LedgerBuilding building_row(const Stmt& s, const fs::path& file) {
   LedgerBuilding b;
   b.id = s.text(0);
   b.dir = s.text(1);
   b.input_hash = s.text(2);
   b.config_hash = s.text(3);
-  b.status = s.text(4);
+  b.status = status_of(parse_building_status(s.text(4)), file, "building", s.text(4));
   b.components = int(s.integer(5));
   b.placed = int(s.integer(6));
   b.rejected = int(s.integer(7));
@@ -173,13 +211,13 @@ std::optional<LedgerBuilding> Ledger::building(const std::string& id) const {
   Stmt s(db_, file_, fmt::format("SELECT {} FROM buildings WHERE id = ?", kBuildingCols).c_str());
   s.bind(1, id);
   if (!s.step()) return std::nullopt;
-  return building_row(s);
+  return building_row(s, file_);
 }
 
 std::vector<LedgerBuilding> Ledger::buildings() const {
   Stmt s(db_, file_, fmt::format("SELECT {} FROM buildings ORDER BY id", kBuildingCols).c_str());
   std::vector<LedgerBuilding> out;
-  while (s.step()) out.push_back(building_row(s));
+  while (s.step()) out.push_back(building_row(s, file_));
   return out;
 }
 
@@ -202,7 +240,7 @@ void Ledger::finish_building(const LedgerBuilding& b) {
   Stmt s(db_, file_,
          "UPDATE buildings SET status = ?, components = ?, placed = ?, rejected = ?, skipped = ?, seconds = ?, "
          "error = ?, summary = ? WHERE id = ?");
-  s.bind(1, b.status).bind(2, b.components).bind(3, b.placed).bind(4, b.rejected).bind(5, b.skipped);
+  s.bind(1, to_string(b.status)).bind(2, b.components).bind(3, b.placed).bind(4, b.rejected).bind(5, b.skipped);
   s.bind(6, b.seconds).bind(7, b.error).bind(8, b.summary).bind(9, b.id).step();
 }
 
@@ -218,7 +256,7 @@ std::vector<LedgerComponent> Ledger::components(const std::string& building) con
     c.index = int(s.integer(1));
     c.detection = s.text(2);
     c.code = s.text(3);
-    c.status = s.text(4);
+    c.status = status_of(parse_component_status(s.text(4)), file_, "component", s.text(4));
     c.reason = s.text(5);
     c.result = s.text(6);
     c.seconds = s.real(7);
@@ -232,7 +270,7 @@ void Ledger::add_component(const LedgerComponent& c) {
   Stmt s(db_, file_,
          "INSERT OR REPLACE INTO components(building, idx, detection, code, status, reason, result, seconds, run_id) "
          "VALUES(?, ?, ?, ?, ?, ?, ?, ?, ?)");
-  s.bind(1, c.building).bind(2, c.index).bind(3, c.detection).bind(4, c.code).bind(5, c.status).bind(6, c.reason);
+  s.bind(1, c.building).bind(2, c.index).bind(3, c.detection).bind(4, c.code).bind(5, to_string(c.status)).bind(6, c.reason);
   s.bind(7, c.result).bind(8, c.seconds).bind(9, c.run_id).step();
 }
 
@@ -245,7 +283,7 @@ std::vector<LedgerRun> Ledger::runs() const {
     r.id = s.integer(0);
     r.started = s.real(1);
     r.finished = s.real(2);
-    r.status = s.text(3);
+    r.status = status_of(parse_run_status(s.text(3)), file_, "run", s.text(3));
     r.command = s.text(4);
     r.config_hash = s.text(5);
     r.threads = int(s.integer(6));

@@ -5,7 +5,12 @@
 #include <filesystem>
 #include <optional>
 #include <string>
+#include <string_view>
 #include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "detection/outcome.hpp"
 
 struct sqlite3;
 
@@ -13,11 +18,29 @@ namespace jishou {
 
 inline constexpr const char* kLedgerFile = "ledger.sqlite";
 
+// A building in the ledger: planned and not finished, finished with its outputs, or failed (its
+// inputs could not be loaded; the reason is in `error`).
+enum class BuildingStatus { pending, done, failed };
+const char* to_string(BuildingStatus s);
+std::optional<BuildingStatus> parse_building_status(std::string_view text);
+// A run in the ledger.
+enum class RunStatus { running, finished, cancelled, failed };
+const char* to_string(RunStatus s);
+std::optional<RunStatus> parse_run_status(std::string_view text);
+// In JSON a status is its word (never its number).
+NLOHMANN_JSON_SERIALIZE_ENUM(BuildingStatus, {{BuildingStatus::pending, "pending"},
+                                              {BuildingStatus::done, "done"},
+                                              {BuildingStatus::failed, "failed"}})
+NLOHMANN_JSON_SERIALIZE_ENUM(RunStatus, {{RunStatus::running, "running"},
+                                         {RunStatus::finished, "finished"},
+                                         {RunStatus::cancelled, "cancelled"},
+                                         {RunStatus::failed, "failed"}})
+
 struct LedgerBuilding {
   std::string id;
   std::string dir;
   std::string input_hash, config_hash;
-  std::string status;       // pending, done, failed
+  BuildingStatus status = BuildingStatus::pending;
   int components = 0, placed = 0, rejected = 0, skipped = 0;
   double seconds = 0;
   std::string error;        // why a building failed to load
@@ -27,7 +50,9 @@ struct LedgerBuilding {
 struct LedgerComponent {
   std::string building;
   int index = 0;
-  std::string detection, code, status, reason;
+  std::string detection, code;
+  ComponentStatus status = ComponentStatus::skipped;
+  std::string reason;
   std::string result;       // JSON row of placements.json
   double seconds = 0;
   long long run_id = 0;
@@ -36,7 +61,7 @@ struct LedgerComponent {
 struct LedgerRun {
   long long id = 0;
   double started = 0, finished = 0;  // Unix seconds
-  std::string status;                // running, finished, cancelled, failed
+  RunStatus status = RunStatus::running;
   std::string command, config_hash;
   int threads = 0;
   bool resumed = false;
@@ -56,7 +81,7 @@ class Ledger {
   long long begin_run(const std::string& command, const std::string& config_hash, int threads, bool resumed);
   // Inserts a run recorded elsewhere (a cluster task's file); `r.id` when non-zero, else a new id.
   long long add_run(const LedgerRun& r);
-  void end_run(long long run_id, const std::string& status);
+  void end_run(long long run_id, RunStatus status);
 
   std::optional<LedgerBuilding> building(const std::string& id) const;
   // Inserts or replaces a building as pending; when `keep_components` is false its component rows go.

@@ -4,7 +4,6 @@
 #include <unistd.h>
 
 #include <Eigen/Geometry>
-#include <OpenImageIO/imageio.h>
 #include <algorithm>
 #include <atomic>
 #include <limits>
@@ -43,7 +42,7 @@ nlohmann::ordered_json ridge_check(const BuildingInput& b, const Library& lib, c
   };
   std::map<std::string, std::vector<Item>> ridges;
   for (const auto& c : comps) {
-    if (c.status != "placed") continue;
+    if (c.status != ComponentStatus::placed) continue;
     const Entry* e = lib.find(c.code);
     if (!e || e->category != Category::zou_shou) continue;
     const Vector3d p = c.T.topRightCorner<3, 1>() - centre;
@@ -84,7 +83,7 @@ std::string roof_glb_bytes(const std::string& building_id, const std::vector<Com
                            const MeshLookup& mesh, const Vector3d& offset) {
   std::vector<std::string> codes;
   for (const auto& c : comps)
-    if (c.status == "placed" && std::find(codes.begin(), codes.end(), c.code) == codes.end()) codes.push_back(c.code);
+    if (c.status == ComponentStatus::placed && std::find(codes.begin(), codes.end(), c.code) == codes.end()) codes.push_back(c.code);
   std::sort(codes.begin(), codes.end());
   std::string bin;
   nlohmann::ordered_json g;
@@ -128,7 +127,7 @@ std::string roof_glb_bytes(const std::string& building_id, const std::vector<Com
                                      {"frame", "children are in a local frame; add survey_offset for survey coordinates"}}}};
   nodes.push_back(root);
   for (const auto& c : comps) {
-    if (c.status != "placed") continue;
+    if (c.status != ComponentStatus::placed) continue;
     const int mi = int(std::find(codes.begin(), codes.end(), c.code) - codes.begin());
     Eigen::Matrix4d L = c.T;
     L.topRightCorner<3, 1>() -= offset;
@@ -216,7 +215,7 @@ std::vector<unsigned char> render_preview(const Cloud& scan, const std::vector<C
     for (std::size_t i = 0; i < m.vertices.size(); ++i) scene.vertices.push_back(apply(T, m.vertex(i)).cast<float>());
     for (const auto& fc : m.faces) {
       scene.faces.push_back({base + fc[0], base + fc[1], base + fc[2]});
-      face_status.push_back(c.status == "placed" ? 0 : 1);
+      face_status.push_back(c.status == ComponentStatus::placed ? 0 : 1);
     }
   }
   std::vector<RayHit> hits;
@@ -249,26 +248,5 @@ std::vector<unsigned char> render_preview(const Cloud& scan, const std::vector<C
   return rgb;
 }
 
-void write_png_atomic(const fs::path& path, const std::vector<unsigned char>& rgb, int W, int H) {
-  static std::atomic<unsigned> counter{0};
-  const fs::path tmp = path.parent_path() / fmt::format(".{}.{}.{}.png", path.filename().string(), ::getpid(), counter++);
-  fs::create_directories(path.parent_path());
-  {
-    auto out = OIIO::ImageOutput::create(tmp.string());
-    if (!out) throw TemporaryFailure(path.string() + ": OpenImageIO cannot write PNG: " + OIIO::geterror());
-    OIIO::ImageSpec spec(W, H, 3, OIIO::TypeDesc::UINT8);
-    spec.attribute("Software", "jishou");
-    if (!out->open(tmp.string(), spec) || !out->write_image(OIIO::TypeDesc::UINT8, rgb.data()) || !out->close()) {
-      const std::string err = out->geterror();
-      std::error_code ec;
-      fs::remove(tmp, ec);
-      throw TemporaryFailure(path.string() + ": writing PNG failed: " + err);
-    }
-  }
-  const std::string bytes = read_file(tmp);
-  std::error_code ec;
-  fs::remove(tmp, ec);
-  write_text_atomic(path, bytes);
-}
 
 }  // namespace jishou

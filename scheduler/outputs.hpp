@@ -36,7 +36,5 @@ std::string roof_glb_bytes(const std::string& building_id, const std::vector<Com
 // green, rejected red), oblique orthographic view; deterministic.
 std::vector<unsigned char> render_preview(const Cloud& scan, const std::vector<ComponentOutcome>& comps,
                                           const MeshLookup& mesh, int width, int height);
-// Writes an RGB image as PNG with OpenImageIO, atomically. TemporaryFailure on I/O errors.
-void write_png_atomic(const std::filesystem::path& path, const std::vector<unsigned char>& rgb, int width, int height);
 
 }  // namespace jishou

@@ -192,7 +192,7 @@ nlohmann::ordered_json photo_outputs(const fs::path& dir, const nlohmann::ordere
   for (auto& d : full["detections"]) {
     auto it = by_id.find(d["id"].get<std::string>());
     if (it == by_id.end()) continue;
-    d["status"] = it->second->status;
+    d["status"] = to_string(it->second->status);
     d["code"] = it->second->code;
   }
   nlohmann::ordered_json s;

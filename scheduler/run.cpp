@@ -11,6 +11,7 @@
 #include <memory>
 #include <thread>
 
+#include "engine/backend_choice.hpp"
 #include "engine/cloud_io.hpp"
 #include "library/cpus.hpp"
 #include "library/error.hpp"
@@ -306,7 +307,8 @@ nlohmann::ordered_json run_buildings(const RunInputs& inputs, const RunSettings&
     throw UsageError(fmt::format("{} already holds a run ledger ({}); give --resume to continue it, or a new --out",
                                  st.out.string(), kLedgerFile));
   const Library lib = load_library(st.library);
-  TemplateStore store(lib);
+  const std::unique_ptr<ComputeBackend> backend = make_backend(st.backend);
+  TemplateStore store(lib, backend.get());
   const std::string config_hash = run_config_hash(st, lib);
   Ledger ledger(ledger_dir, true);
   const long long run_id = ledger.begin_run(st.command, config_hash, threads, st.resume);
@@ -330,7 +332,7 @@ nlohmann::ordered_json run_buildings(const RunInputs& inputs, const RunSettings&
   graph_done = true;
   watcher.join();
   if (nodes.cancel_requested() || nodes.progress.buildings_done < plan.buildings.size()) nodes.cancelled = true;
-  ledger.end_run(run_id, writer_error ? "failed" : nodes.cancelled ? "cancelled" : "finished");
+  ledger.end_run(run_id, writer_error ? RunStatus::failed : nodes.cancelled ? RunStatus::cancelled : RunStatus::finished);
   if (writer_error) std::rethrow_exception(writer_error);
   return run_summary(inputs, st, plan, nodes, run_id, threads, since(t_run), store.models());
 }
@@ -341,25 +343,25 @@ nlohmann::ordered_json run_status(const fs::path& out) {
   j["out"] = out.string();
   j["runs"] = nlohmann::json::array();
   for (const auto& r : ledger.runs())
-    j["runs"].push_back({{"id", r.id}, {"status", r.status}, {"started", r.started}, {"finished", r.finished},
+    j["runs"].push_back({{"id", r.id}, {"status", to_string(r.status)}, {"started", r.started}, {"finished", r.finished},
                          {"threads", r.threads}, {"resumed", r.resumed}, {"command", r.command}});
   int done = 0, pending = 0, failed = 0, comps = 0, placed = 0, rejected = 0, skipped = 0, rows = 0;
   j["buildings"] = nlohmann::json::array();
   for (const auto& b : ledger.buildings()) {
     const auto rows_b = ledger.components(b.id);
     rows += int(rows_b.size());
-    if (b.status == "done") ++done;
-    else if (b.status == "failed") ++failed;
+    if (b.status == BuildingStatus::done) ++done;
+    else if (b.status == BuildingStatus::failed) ++failed;
     else ++pending;
     comps += b.components;
     int p = 0, rj = 0, sk = 0;
     for (const auto& c : rows_b) {
-      if (c.status == "placed") ++p;
-      else if (c.status == "rejected") ++rj;
+      if (c.status == ComponentStatus::placed) ++p;
+      else if (c.status == ComponentStatus::rejected) ++rj;
       else ++sk;
     }
     placed += p, rejected += rj, skipped += sk;
-    j["buildings"].push_back({{"id", b.id}, {"status", b.status}, {"components", b.components},
+    j["buildings"].push_back({{"id", b.id}, {"status", to_string(b.status)}, {"components", b.components},
                               {"finished_components", rows_b.size()}, {"placed", p}, {"rejected", rj},
                               {"skipped", sk}, {"seconds", b.seconds}});
   }

@@ -18,7 +18,9 @@
 #include <nlohmann/json.hpp>
 
 #include "detection/outcome.hpp"
+#include "detection/confidence_rule.hpp"
 #include "engine/acceptance.hpp"
+#include "engine/backend.hpp"
 #include "scheduler/building_input.hpp"
 #include "scheduler/consistency.hpp"
 #include "scheduler/ridge_infill.hpp"
@@ -46,6 +48,7 @@ struct RunSettings {
   ConfidenceRuleSettings rule;
   RidgeInfillSettings ridge_infill;  // zou shou the detector missed, inferred from the ridge row rule
   ConsistencySettings consistency;   // a building's placements checked against each other (support, size)
+  BackendKind backend = BackendKind::cpu;  // FPFH, matching and scoring: cpu, opencl or automatic
   OutcomeScorerFactory scorer;       // scores buildings that have truth.json (synth/truth_scoring.hpp); empty: none
   int buildings_in_flight = 2;     // limiter: buildings loaded at once (memory bound)
   int components_in_flight = 0;    // limiter: components registering at once; 0 = 2 × threads

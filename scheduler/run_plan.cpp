@@ -4,6 +4,7 @@
 
 #include <algorithm>
 
+#include "engine/backend_choice.hpp"
 #include "library/sha256.hpp"
 #include "scheduler/outputs.hpp"
 #include "scheduler/photo_input.hpp"
@@ -51,7 +52,11 @@ std::string run_config_hash(const RunSettings& st, const Library& lib) {
        {st.consistency.enabled, st.consistency.min_members, st.consistency.min_coverage_ratio,
         st.consistency.max_size_ratio}},
       {"library", sha256_file_hex(lib.dir / kCatalogueFile)}};
-  return sha256_hex(cfg.dump());
+  nlohmann::ordered_json all = cfg;
+  // The CPU path is the default and was never named; another backend's scores differ within its
+  // bound, so it is part of the configuration (earlier ledgers of CPU runs still resume).
+  if (st.backend != BackendKind::cpu) all["backend"] = backend_name(st.backend);
+  return sha256_hex(all.dump());
 }
 
 RunPlan plan_run(const RunInputs& inputs, const RunSettings& st, const Library& lib, const std::string& config_hash,
@@ -67,7 +72,7 @@ RunPlan plan_run(const RunInputs& inputs, const RunSettings& st, const Library& 
     p->input_hash = hash_inputs(p->input);
     const auto prev = ledger.building(p->input.id);
     const bool same = prev && prev->input_hash == p->input_hash && prev->config_hash == config_hash;
-    if (same && (prev->status == "done" || prev->status == "failed") &&
+    if (same && (prev->status == BuildingStatus::done || prev->status == BuildingStatus::failed) &&
         fs::exists(st.out / p->input.id / "placements.json")) {
       nlohmann::ordered_json s = nlohmann::ordered_json::parse(prev->summary.empty() ? "{}" : prev->summary);
       s["resumed"] = "finished earlier";

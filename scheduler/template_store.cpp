@@ -55,7 +55,7 @@ std::shared_ptr<const TemplateModel> TemplateStore::model(const std::string& cod
       ts.dense_spacing = bucket_dense_spacing(bucket);
       const Mesh& m = mesh(code);
       std::shared_ptr<const TemplateModel> mod;
-      tbb::this_task_arena::isolate([&] { mod = prepare_template(m, ts); });
+      tbb::this_task_arena::isolate([&] { mod = prepare_template(m, ts, backend_); });
       prom.set_value(mod);
     } catch (...) {
       prom.set_exception(std::current_exception());

@@ -23,9 +23,11 @@ double bucket_dense_spacing(int bucket);
 
 class TemplateStore {
  public:
-  explicit TemplateStore(const Library& lib) : lib_(lib) {}
+  // `backend` (optional, outlives the store) computes the templates' features.
+  explicit TemplateStore(const Library& lib, const ComputeBackend* backend = nullptr) : lib_(lib), backend_(backend) {}
   // The mesh of `code`; DataError when the library lacks it.
   const Mesh& mesh(const std::string& code);
+  const ComputeBackend* backend() const { return backend_; }
   // The template model of `code` at a density bucket (seeded sampling).
   std::shared_ptr<const TemplateModel> model(const std::string& code, int bucket, std::uint64_t seed);
   // Models built so far.
@@ -33,6 +35,7 @@ class TemplateStore {
 
  private:
   const Library& lib_;
+  const ComputeBackend* backend_ = nullptr;
   std::mutex mesh_mutex_, model_mutex_;
   std::map<std::string, std::shared_ptr<Mesh>> meshes_;
   std::map<std::pair<std::string, int>, std::shared_future<std::shared_ptr<const TemplateModel>>> models_;

@@ -1,6 +1,7 @@
 // Synthetic buildings: roof geometry (slopes, ridges, eaves, corner beams), component placement
 // by the library's rules, the Embree survey and the detector simulation.
 #include "synth/synth.hpp"
+#include "library/json_io.hpp"
 
 #include <fmt/format.h>
 
@@ -575,11 +576,6 @@ SynthReport synth_building(const Library& lib, const SynthSettings& st, const fs
     W.topRightCorner<3, 1>() += origin;
     return W;
   };
-  auto mat_json = [](const Eigen::Matrix4d& T) {
-    nlohmann::json a = nlohmann::json::array();
-    for (int r = 0; r < 4; ++r) a.push_back({T(r, 0), T(r, 1), T(r, 2), T(r, 3)});
-    return a;
-  };
   auto v3 = [](const Vector3d& v) { return nlohmann::json::array({v.x(), v.y(), v.z()}); };
   nlohmann::ordered_json truth;
   truth["building"] = st.id;
@@ -600,7 +596,7 @@ SynthReport synth_building(const Library& lib, const SynthSettings& st, const fs
   };
   int det_id = 0;
   for (const Placed& p : comps) {
-    truth["components"].push_back({{"code", p.entry->code}, {"class", class_label(*p.entry)}, {"T", mat_json(to_world(p.T))}});
+    truth["components"].push_back({{"code", p.entry->code}, {"class", class_label(*p.entry)}, {"T", matrix_json(to_world(p.T))}});
     if (rng.uniform() < st.miss_rate) continue;
     const double sigma = 0.05 * p.size;
     Vector3d lo = p.lo + origin, hi = p.hi + origin;

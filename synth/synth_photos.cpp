@@ -1,10 +1,10 @@
 #include "synth/synth_photos.hpp"
+#include "detection/image_file.hpp"
 
 #include <fmt/format.h>
 #include <unistd.h>
 
 #include <Eigen/Geometry>
-#include <OpenImageIO/imageio.h>
 #include <algorithm>
 #include <atomic>
 #include <cmath>
@@ -46,24 +46,6 @@ View look_at(const Vector3d& eye, const Vector3d& target, int camera) {
   return v;
 }
 
-void write_jpeg(const fs::path& path, const std::vector<unsigned char>& rgb, int w, int h) {
-  static std::atomic<unsigned> counter{0};
-  const fs::path tmp = path.parent_path() / fmt::format(".{}.{}.{}.jpg", path.stem().string(), ::getpid(), counter++);
-  auto out = OIIO::ImageOutput::create(tmp.string());
-  if (!out) throw TemporaryFailure(path.string() + ": OpenImageIO cannot write JPEG: " + OIIO::geterror());
-  OIIO::ImageSpec spec(w, h, 3, OIIO::TypeDesc::UINT8);
-  spec.attribute("Compression", "jpeg:92");
-  spec.attribute("Software", "jishou synth");
-  if (!out->open(tmp.string(), spec) || !out->write_image(OIIO::TypeDesc::UINT8, rgb.data()) || !out->close()) {
-    const std::string err = out->geterror();
-    std::error_code ec;
-    fs::remove(tmp, ec);
-    throw TemporaryFailure(path.string() + ": writing JPEG failed: " + err);
-  }
-  std::error_code ec;
-  fs::rename(tmp, path, ec);
-  if (ec) throw TemporaryFailure(path.string() + ": " + ec.message());
-}
 
 }  // namespace
 
@@ -195,7 +177,7 @@ SynthPhotoReport write_synth_photos(const Mesh& scene, const std::vector<SynthPh
     im.name = fmt::format("IMG_{:04d}.jpg", k + 1);
     im.q = Eigen::Quaterniond(v.R).normalized();
     im.t = -(v.R * (origin + v.eye));
-    write_jpeg(dir / "images" / im.name, rgb, W, H);
+    write_image_atomic(dir / "images" / im.name, rgb, W, H, {"jishou synth", "jpeg:92"});
     // Boxes: each component's visible pixels.
     struct Ext {
       int x0 = 1 << 30, y0 = 1 << 30, x1 = -1, y1 = -1;

@@ -1,4 +1,5 @@
 #include "synth/truth.hpp"
+#include "library/json_io.hpp"
 
 #include <fmt/format.h>
 
@@ -12,12 +13,7 @@ namespace jishou {
 namespace fs = std::filesystem;
 
 std::vector<TruthComponent> read_truth(const fs::path& file) {
-  nlohmann::json j;
-  try {
-    j = nlohmann::json::parse(read_file(file));
-  } catch (const nlohmann::json::exception& e) {
-    throw DataError(file, std::string("not valid JSON: ") + e.what());
-  }
+  nlohmann::json j = read_json_file(file);
   if (!j.is_object() || !j.contains("components") || !j["components"].is_array())
     throw DataError(file, "expected an object with a 'components' array");
   std::vector<TruthComponent> out;

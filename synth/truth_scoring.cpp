@@ -1,4 +1,5 @@
 #include "synth/truth_scoring.hpp"
+#include "library/json_io.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -45,7 +46,7 @@ nlohmann::ordered_json accuracy_against_truth(const std::vector<TruthComponent>&
   nlohmann::json errors = nlohmann::json::array();
   nlohmann::json misplaced_ids = nlohmann::json::array(), false_ids = nlohmann::json::array();
   for (const auto& c : comps) {
-    if (c.status != "placed") continue;
+    if (c.status != ComponentStatus::placed) continue;
     const Mesh& m = mesh(c.code);
     double best = 1e300;
     std::size_t best_i = truth.size();
@@ -88,7 +89,7 @@ nlohmann::ordered_json accuracy_against_truth(const std::vector<TruthComponent>&
     double dmin = 0.5;
     for (const auto& c : comps)
       if (c.has_pose && (c.T.topRightCorner<3, 1>() - pt).norm() < dmin) dmin = (c.T.topRightCorner<3, 1>() - pt).norm(), near = &c;
-    if (near) m["nearest_detection"] = near->detection, m["status"] = near->status, m["placed_code"] = near->code;
+    if (near) m["nearest_detection"] = near->detection, m["status"] = to_string(near->status), m["placed_code"] = near->code;
     missed_list.push_back(m);
   }
   nlohmann::ordered_json j;
@@ -141,7 +142,7 @@ nlohmann::ordered_json photo_truth(const std::filesystem::path& truth_file, cons
       continue;
     }
     auto it = by_id.find(d.id);
-    if (it == by_id.end() || it->second->status != "placed") continue;
+    if (it == by_id.end() || it->second->status != ComponentStatus::placed) continue;
     ++placed_matched;
     const std::string& true_cls = truth[std::size_t(best)].cls;
     std::set<std::string> top{d.code.empty() ? d.label : detector_label(lib, d.code)};
@@ -164,7 +165,7 @@ nlohmann::ordered_json photo_truth(const std::filesystem::path& truth_file, cons
   t["placed_wrong_class"] = wrong_placed;
   t["placed_wrong_class_true_in_top3"] = wrong_with_true_in_top;
   // The exact goals, when truth.json maps the boxes to their components.
-  const nlohmann::json tj = nlohmann::json::parse(read_file(truth_file));
+  nlohmann::json tj = read_json_file(truth_file);
   if (tj.contains("image_boxes") && tj["image_boxes"].is_array() && tj["image_boxes"].size() == report["boxes"].get<std::size_t>()) {
     const std::vector<int> box_truth = tj["image_boxes"].get<std::vector<int>>();
     std::map<std::size_t, std::size_t> det_of_box;
@@ -190,7 +191,7 @@ nlohmann::ordered_json photo_truth(const std::filesystem::path& truth_file, cons
       for (int a = 0; a < 3; ++a) in = in && c(a) >= dj["min"][a].get<double>() && c(a) <= dj["max"][a].get<double>();
       contained += in ? 1 : 0;
       auto it = by_id.find(dj["id"].get<std::string>());
-      if (it == by_id.end() || it->second->status != "placed") continue;
+      if (it == by_id.end() || it->second->status != ComponentStatus::placed) continue;
       ++placed;
       std::set<std::string> top;
       for (const auto& r : dj["ranked"]) top.insert(r[0].get<std::string>());

@@ -36,3 +36,8 @@ endif()
 add_test(NAME layering COMMAND bash ${PROJECT_SOURCE_DIR}/scripts/check_layering.sh ${PROJECT_SOURCE_DIR})
 add_test(NAME layering_catches_a_violation
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/layering_violation_test.sh ${PROJECT_SOURCE_DIR})
+# The statuses test edits a ledger with SQLite directly.
+if(TARGET statuses_test)
+  find_package(SQLite3 REQUIRED)
+  target_link_libraries(statuses_test PRIVATE SQLite::SQLite3)
+endif()

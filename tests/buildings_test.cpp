@@ -110,13 +110,13 @@ TEST_F(Buildings, LedgerContents) {
   Ledger ledger(reference(), false);
   const auto runs = ledger.runs();
   ASSERT_EQ(runs.size(), 1u);
-  EXPECT_EQ(runs[0].status, "finished");
+  EXPECT_EQ(runs[0].status, RunStatus::finished);
   EXPECT_EQ(runs[0].threads, 2);
   EXPECT_GT(runs[0].finished, runs[0].started);
   EXPECT_EQ(runs[0].config_hash.size(), 64u);
   const auto b = ledger.building("hall");
   ASSERT_TRUE(b);
-  EXPECT_EQ(b->status, "done");
+  EXPECT_EQ(b->status, BuildingStatus::done);
   EXPECT_EQ(b->input_hash.size(), 64u);
   EXPECT_EQ(b->config_hash, runs[0].config_hash);
   const auto comps = ledger.components("hall");
@@ -214,8 +214,8 @@ TEST_F(Buildings, ResumeAfterKillsAtSeveralPoints) {
     ASSERT_EQ(killed.exit_code, 137) << killed.err;
     {
       Ledger l(out / "o", false);
-      EXPECT_EQ(l.runs().back().status, "running");  // died without closing its run
-      EXPECT_EQ(l.building("hall")->status, "pending");
+      EXPECT_EQ(l.runs().back().status, RunStatus::running);  // died without closing its run
+      EXPECT_EQ(l.building("hall")->status, BuildingStatus::pending);
     }
     const auto again = run_cli("run '" + building().string() + "' --out '" + (out / "o").string() + "'");
     EXPECT_EQ(again.exit_code, 2) << "an existing ledger needs --resume";
@@ -227,8 +227,8 @@ TEST_F(Buildings, ResumeAfterKillsAtSeveralPoints) {
     EXPECT_EQ(s["components_computed"], expected_redo);  // only what was not finished
     expect_same_outputs(out / "o");
     Ledger l(out / "o", false);
-    EXPECT_EQ(l.building("hall")->status, "done");
-    EXPECT_EQ(l.runs().back().status, "finished");
+    EXPECT_EQ(l.building("hall")->status, BuildingStatus::done);
+    EXPECT_EQ(l.runs().back().status, RunStatus::finished);
     // A second resume has nothing left to do.
     const auto third = run_cli("run '" + building().string() + "' --out '" + (out / "o").string() + "' --resume --json");
     ASSERT_EQ(third.exit_code, 0);
@@ -282,7 +282,7 @@ TEST_F(Buildings, SigkillAndSigintMidRunThenResume) {
       ASSERT_TRUE(WIFEXITED(status));
       EXPECT_EQ(WEXITSTATUS(status), 130);
       Ledger l(o, false);
-      EXPECT_EQ(l.runs().back().status, "cancelled");
+      EXPECT_EQ(l.runs().back().status, RunStatus::cancelled);
       for (const auto& c : l.components("hall")) EXPECT_EQ(nlohmann::json::parse(c.result)["status"], c.status);
     }
     const auto resumed = run_cli("run '" + building().string() + "' --out '" + o.string() + "' --resume");

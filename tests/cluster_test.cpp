@@ -407,11 +407,11 @@ TEST(Gather, HandMadeTaskFilesIntoTheLedgerSummaryAndResubmit) {
   {
     Ledger l(out, false);
     ASSERT_EQ(l.runs().size(), 2u);  // one per task attempt
-    EXPECT_EQ(l.building("b0")->status, "done");
+    EXPECT_EQ(l.building("b0")->status, BuildingStatus::done);
     EXPECT_EQ(l.building("b0")->placed, 5);
-    EXPECT_EQ(l.building("b1")->status, "pending");
+    EXPECT_EQ(l.building("b1")->status, BuildingStatus::pending);
     EXPECT_EQ(l.components("b1").size(), 3u);
-    EXPECT_EQ(l.building("b2")->status, "pending");  // never started
+    EXPECT_EQ(l.building("b2")->status, BuildingStatus::pending);  // never started
     for (const auto& c : l.components("b1")) EXPECT_EQ(c.run_id, l.runs()[1].id);  // ids remapped
   }
   // Gather again: the same ledger from scratch, no stale rows or -wal file.

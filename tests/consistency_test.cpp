@@ -27,7 +27,7 @@ ComponentOutcome placed(const std::string& code, double coverage, double scale, 
   o.index = index;
   o.detection = fmt::format("d{}", index);
   o.code = code;
-  o.status = "placed";
+  o.status = ComponentStatus::placed;
   o.reason = "registered";
   o.has_pose = true;
   o.coverage = coverage;
@@ -50,19 +50,19 @@ TEST(Consistency, RejectsTheUnsupportedAndTheOddSizedAndIsIdempotent) {
   c.push_back(placed(zs, 0.45, 1.26, 9));   // 0.45 ≥ 0.44, 1.26 / 1.05 = 1.2 → kept
   for (int i = 0; i < 3; ++i) c.push_back(placed(ts, 0.5, 1.0 + i, 10 + i));  // three tao shou: not judged
   ComponentOutcome rej = placed(zs, 0.1, 1.0, 13);
-  rej.status = "rejected";
+  rej.status = ComponentStatus::rejected;
   rej.reason = "RMS too large";  // rejected by registration: not judged, not counted
   c.push_back(rej);
   const auto changed = check_consistency(c, starter(), kPrior);
   ASSERT_EQ(changed, (std::vector<std::size_t>{6, 7, 8}));
   for (std::size_t i : changed) {
-    EXPECT_EQ(c[i].status, "rejected");
+    EXPECT_EQ(c[i].status, ComponentStatus::rejected);
     EXPECT_EQ(c[i].lod, 0);
     EXPECT_EQ(c[i].reason.rfind(kConsistencyReason, 0), 0u) << c[i].reason;
   }
   EXPECT_NE(c[6].reason.find("supports 40 %"), std::string::npos) << c[6].reason;
   EXPECT_NE(c[7].reason.find("1.3"), std::string::npos) << c[7].reason;
-  EXPECT_EQ(c[9].status, "placed");
+  EXPECT_EQ(c[9].status, ComponentStatus::placed);
   EXPECT_EQ(c[13].reason, "RMS too large");
   // Again (a resumed run judges the rows it reads back): nothing changes.
   const auto before = c;

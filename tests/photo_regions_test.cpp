@@ -6,7 +6,7 @@
 #include <oneapi/tbb/global_control.h>
 
 #include "detection/photo_regions.hpp"
-#include "engine/acceptance.hpp"
+#include "detection/confidence_rule.hpp"
 #include "library/error.hpp"
 
 namespace jishou {

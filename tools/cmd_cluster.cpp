@@ -113,6 +113,7 @@ void setup(CLI::App& app, int&) {
       {"--top-n", CLI::Range(1, 20)},
       {"--buildings-in-flight", CLI::Range(1, 64)},
       {"--components-in-flight", CLI::Range(1, 4096)},
+      {"--backend", CLI::IsMember({"cpu", "opencl", "auto"})},
       {"--no-preview", CLI::Validator(), true}});
   for (auto& f : *fwd) {
     const std::string what = fmt::format("As jishou run {}, for every task", f.flag);

@@ -8,6 +8,7 @@
 #include <iostream>
 
 #include "synth/truth_scoring.hpp"
+#include "engine/backend_choice.hpp"
 #include "library/error.hpp"
 #include "library/log.hpp"
 #include "scheduler/cluster_run.hpp"
@@ -28,7 +29,7 @@ extern "C" void on_signal(int sig) {
 }
 
 struct RunOptions {
-  std::string input, out, library, shard;
+  std::string input, out, library, shard, backend = "cpu";
   int threads = 0, buildings_in_flight = 2, components_in_flight = 0;
   std::uint64_t seed = 1;
   bool resume = false, json = false, no_preview = false, no_ridge_infill = false;
@@ -42,6 +43,7 @@ void run(const RunOptions& o, int& exit_code, const std::string& command) {
   st.library = library_dir_or_starter(o.library);
   st.scorer = truth_scorer_factory();  // synthetic buildings (truth.json) get their accuracy
   st.threads = o.threads;
+  st.backend = parse_backend(o.backend);
   st.resume = o.resume;
   st.seed = o.seed;
   st.rule.threshold = o.threshold;
@@ -148,6 +150,8 @@ void setup(CLI::App& app, int& exit_code) {
       ->check(CLI::Range(1, 64));
   sub->add_option("--components-in-flight", o->components_in_flight, "Components registering at once (default 2 × threads)")
       ->check(CLI::Range(1, 4096));
+  sub->add_option("--backend", o->backend, "FPFH, matching and scoring on: cpu (oneTBB), opencl, auto")
+      ->check(CLI::IsMember({"cpu", "opencl", "auto"}));
   sub->add_flag("--no-preview", o->no_preview, "Do not render preview.png");
   sub->add_flag("--no-ridge-infill", o->no_ridge_infill,
                 "Do not infer zou shou the detections miss where the ridge row rule puts one");

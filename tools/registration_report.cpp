@@ -1,14 +1,9 @@
 #include "tools/registration_report.hpp"
 
 #include "library/error.hpp"
+#include "library/json_io.hpp"
 
 namespace jishou::cli {
-
-nlohmann::json matrix_json(const Eigen::Matrix4d& T) {
-  nlohmann::json rows = nlohmann::json::array();
-  for (int r = 0; r < 4; ++r) rows.push_back({T(r, 0), T(r, 1), T(r, 2), T(r, 3)});
-  return rows;
-}
 
 nlohmann::json registration_json(const RegistrationResult& r) {
   nlohmann::json j;

@@ -3,6 +3,7 @@
 #include <nlohmann/json.hpp>
 
 #include "engine/registration.hpp"
+#include "library/json_io.hpp"
 
 namespace jishou::cli {
 
@@ -10,8 +11,6 @@ namespace jishou::cli {
 //  "icp_iterations","hypotheses","scale_estimate":{...},"stage_seconds":{...},"seconds"}
 nlohmann::json registration_json(const RegistrationResult& r);
 
-// Row-major 4x4 as nested arrays, full double precision.
-nlohmann::json matrix_json(const Eigen::Matrix4d& T);
 
 // Parses "x", "-y", "+z"… into a unit axis; throws UsageError naming the option otherwise.
 Eigen::Vector3d parse_axis(const std::string& text, const std::string& option);

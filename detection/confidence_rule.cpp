@@ -13,7 +13,7 @@ RuleOutcome apply_confidence_rule(std::vector<Candidate> candidates, const Confi
   RuleOutcome out;
   if (candidates.empty()) {
     out.status = FitStatus::failed;
-    out.reason = "skipped: no candidate type";
+    out.reason = "no candidate type";
     return out;
   }
   std::stable_sort(candidates.begin(), candidates.end(), [](const Candidate& a, const Candidate& b) {
@@ -58,7 +58,7 @@ RuleOutcome apply_confidence_rule(std::vector<Candidate> candidates, const Confi
                                     candidates.front().confidence, settings.threshold, n, out.code, tried);
   } else {
     out.status = FitStatus::rejected;
-    out.reason = fmt::format("skipped: no type passed the LoD ({})", tried);
+    out.reason = fmt::format("no type passed the LoD ({})", tried);
   }
   return out;
 }

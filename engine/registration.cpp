@@ -23,6 +23,12 @@ constexpr double kIndexCellVoxels = 0.7;
 // Salts of the random streams drawn from the seed (each stage its own stream).
 constexpr std::uint64_t kSaltScorePoints = 0x5C0E, kSaltRescoring = 0xF1E, kSaltRescoringScan = 0x5CA,
                         kSaltFinal = 0xF17E, kYawSeedIndex = 0xCE00;
+// Scan noise: points sampled from the final crop, each with this many neighbours for its local
+// plane (the residual of the smallest PCA axis).
+constexpr std::size_t kNoiseSamples = 300, kNoiseNeighbours = 12;
+constexpr std::uint64_t kSaltNoise = 0x4015E;
+// A refined pose is distinct from the final one beyond this shift (× template size) or rotation.
+constexpr double kDistinctShiftOfSize = 0.1, kDistinctRotationDeg = 10.0;
 // Relative slack of the bound tests (a scale at its bound, the coverage reach).
 constexpr double kBoundSlack = 1e-6;
 // Scan extents at or below this (m) are one point; scale priors are floored here.
@@ -364,7 +370,8 @@ class RegistrationChain {
 
   // 6b. Refined candidates: a short isotropic ICP from each start on a crop around it, re-ranked
   // by template → scan plus scan → template Huber terms; the best one, if any stays admissible.
-  std::optional<Similarity> best_candidate(const std::vector<Hypothesis>& starts) const {
+  // Also keeps the refined poses and penalties (the runner-up test of the assessment).
+  std::optional<Similarity> best_candidate(const std::vector<Hypothesis>& starts) {
     const ScoreSet rescore_set{rescoring_points_, &*score_tree_};
     std::optional<Similarity> best_T;
     double best_penalty = INFINITY;
@@ -383,6 +390,7 @@ class RegistrationChain {
       Hypothesis scored = score_pose(icp.T, rescore_set, cs_);
       scored.penalty += scan_term(icp.T);
       if (st_.observer) st_.observer("refined", full(icp.T), scored.penalty);
+      refined_.push_back({icp.T, scored.penalty});
       if (scored.penalty < best_penalty) {
         best_penalty = scored.penalty;
         best_T = icp.T;
@@ -396,6 +404,7 @@ class RegistrationChain {
   ScalingIcpResult final_fit(Similarity best_T, double t_candidates) {
     const auto crop = crop_to_template(scan_, best_T, tlo_, thi_, st_.scales.final_crop_of_size * templ_.size * s0_);
     const auto sub = pick(crop, st_.fine_points, st_.seed ^ kSaltFinal);
+    r_.quality.scan_noise_m = local_plane_noise(crop);
     ScalingIcpSettings f = fine_settings_for(best_T);
     const NearestIndex sub_index(sub, float(kIndexCellVoxels * voxel_));
     ScalingIcpSettings fi = f;
@@ -409,6 +418,59 @@ class RegistrationChain {
     r_.icp_iterations = icp.iterations;
     log_debug("fine: aniso {} iterations", icp.iterations);
     return icp;
+  }
+
+  // The median local-plane residual of sampled crop points (their kNoiseNeighbours nearest scan
+  // points' smallest PCA axis): the scan's noise where the template sits.
+  double local_plane_noise(const std::vector<Eigen::Vector3f>& crop) const {
+    if (crop.size() < kNoiseNeighbours) return 0;
+    const KdTree tree(crop);
+    std::vector<double> res;
+    std::uint32_t idx[kNoiseNeighbours];
+    float d2[kNoiseNeighbours];
+    for (const auto& q : pick(crop, kNoiseSamples, st_.seed ^ kSaltNoise)) {
+      const std::size_t n = tree.knn(q, kNoiseNeighbours, idx, d2);
+      if (n < 4) continue;
+      Eigen::Vector3d m = Eigen::Vector3d::Zero();
+      for (std::size_t i = 0; i < n; ++i) m += crop[idx[i]].cast<double>();
+      m /= double(n);
+      Eigen::Matrix3d C = Eigen::Matrix3d::Zero();
+      for (std::size_t i = 0; i < n; ++i) {
+        const Eigen::Vector3d d = crop[idx[i]].cast<double>() - m;
+        C += d * d.transpose();
+      }
+      const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(C / double(n), Eigen::EigenvaluesOnly);
+      res.push_back(std::sqrt(std::max(0.0, es.eigenvalues()(0))));
+    }
+    if (res.empty()) return 0;
+    std::nth_element(res.begin(), res.begin() + std::ptrdiff_t(res.size() / 2), res.end());
+    return res[res.size() / 2];
+  }
+
+  // Fraction of the scan points inside the placed template's box that lie within `reach` of its
+  // surface: a fit on clutter leaves the clutter inside its box unexplained.
+  double explained_fraction(const Similarity& T, double reach) const {
+    const auto inside = crop_to_template(scan_, T, tlo_, thi_, 0.0);
+    if (inside.empty()) return 0;
+    const double s = T.s.mean();
+    const float r = float(reach / s);
+    std::size_t on = 0;
+    for (const auto& q : inside)
+      on += std::isfinite(templ_.dense_index->nearest_within(T.apply_inverse(q.cast<double>()).cast<float>(), r).second);
+    return double(on) / double(inside.size());
+  }
+
+  // The best refined penalty over that of the best pose distinct from the final one (rotated or
+  // moved beyond the same-pose limits); 0 when every refined pose is the same.
+  double runner_up_ratio(const Similarity& T) const {
+    double best = INFINITY, other = INFINITY;
+    for (const auto& [P, penalty] : refined_) {
+      best = std::min(best, penalty);
+      const bool same = (P.t - T.t).norm() < kDistinctShiftOfSize * templ_.size * s0_ &&
+                        rotation_angle_deg(P.R, T.R) < kDistinctRotationDeg;
+      if (!same) other = std::min(other, penalty);
+    }
+    return std::isfinite(other) && other > 0 ? best / other : 0.0;
   }
 
   // What the fit derived, as far as it got (zeros for stages not reached).
@@ -440,6 +502,8 @@ class RegistrationChain {
     const float reach = float(st_.acceptance.tolerance_m * (1 + kBoundSlack));  // bounded search, then the exact test
     for (const auto& p : rescoring_points_) covered += score_tree_->nearest_within(T.applyf(p), reach).second <= tol2;
     r_.quality.coverage = double(covered) / double(std::max<std::size_t>(1, rescoring_points_.size()));
+    r_.quality.explained = explained_fraction(T, st_.acceptance.tolerance_m);
+    r_.quality.runner_up = runner_up_ratio(T);
     const ScaleEstimate& se = r_.scale_estimate;
     for (int j = 0; j < 3; ++j)
       r_.quality.scale_at_bound =
@@ -475,6 +539,7 @@ class RegistrationChain {
   SacIaSettings cs_;
   bool coarse_derived_ = false;
   std::vector<Eigen::Vector3f> rescoring_points_, rescoring_scan_;
+  std::vector<std::pair<Similarity, double>> refined_;  // refined candidates and their penalties
 };
 
 }  // namespace

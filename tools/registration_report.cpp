@@ -15,6 +15,9 @@ nlohmann::json registration_json(const RegistrationResult& r) {
   j["coverage"] = r.quality.coverage;
   j["inlier_ratio"] = r.quality.inlier_ratio;
   j["inliers"] = r.quality.inliers;
+  j["scan_noise_m"] = r.quality.scan_noise_m;
+  j["explained"] = r.quality.explained;
+  j["runner_up"] = r.quality.runner_up;
   j["icp_iterations"] = r.icp_iterations;
   j["hypotheses"] = r.hypotheses;
   j["scale_estimate"] = {{"eq1", r.scale_estimate.eq1},

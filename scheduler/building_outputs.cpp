@@ -114,7 +114,10 @@ std::optional<nlohmann::ordered_json> finish_building(BuildingResult& b, const R
                               {"ridge_ok", pj["ridge_check"]["ok"]}};
   if (pj.contains("accuracy")) s["accuracy"] = pj["accuracy"];
   if (pj.contains("photos")) s["photos"] = pj["photos"];
-  if (!b.load_error.empty()) s["error"] = b.load_error;
+  if (!b.load_error.empty()) {
+    s["error"] = b.load_error;
+    s["exit_code"] = int(b.load_error_code);
+  }
   lb.summary = s.dump();
   ledger.finish_building(lb);
   s["seconds"] = lb.seconds;

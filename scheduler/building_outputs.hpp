@@ -11,6 +11,7 @@
 #include <nlohmann/json.hpp>
 
 #include "engine/cloud.hpp"
+#include "library/error.hpp"
 #include "scheduler/ledger.hpp"
 #include "scheduler/run.hpp"
 #include "scheduler/run_plan.hpp"
@@ -25,6 +26,7 @@ struct BuildingResult {
   const BuildingPlan& plan;
   const Cloud* cloud = nullptr;          // null when loading failed
   const std::string& load_error;
+  ExitCode load_error_code = ExitCode::ok;
   std::chrono::steady_clock::time_point start;
   std::vector<ComponentOutcome>& components;  // in detection order; the consistency check may change verdicts
 };

@@ -173,6 +173,12 @@ ComponentOutcome fit_component(const LoadedBuilding& b, const Detection& d, int 
   o.detection = d.id;
   o.code = d.code;
   o.confidence = d.confidence;
+  // A code the library lacks is never replaced by one of the detection's alternatives.
+  if (!d.code.empty() && !lib.find(d.code)) {
+    o.cls = d.label;
+    o.reason = fmt::format("code {} is not in the library {} (not substituted by an alternative)", d.code, lib.dir.string());
+    return o;
+  }
   std::vector<std::string> unknown;
   const std::vector<Candidate> cands = candidates_for(d, lib, b.input.roof_type, b.input.grade, unknown);
   take_top_candidate(cands, o);

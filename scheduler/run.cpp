@@ -47,6 +47,7 @@ struct BuildingState {
   const BuildingPlan* plan = nullptr;
   std::shared_ptr<const Cloud> cloud;  // null when loading failed
   std::string error;
+  ExitCode error_code = ExitCode::ok;  // the load error's exit class (65 bad data, 75 retryable, …)
   Clock::time_point start;
 };
 
@@ -77,15 +78,22 @@ class RunNodes {
   bool cancel_requested() const { return st_.cancel && st_.cancel->load(); }
 
   // Load: the building's cloud (also when every component finished earlier: the outputs need the
-  // offset and the preview); a failure is kept as the building's error.
+  // offset and the preview); a failure, or a cloud without a usable point, is kept as the
+  // building's error with its exit class.
   std::shared_ptr<BuildingState> load(BuildingPlan* p) const {
     auto state = std::make_shared<BuildingState>();
     state->plan = p;
     state->start = Clock::now();
     try {
-      state->cloud = std::make_shared<const Cloud>(read_cloud(p->input.cloud));
+      auto cloud = std::make_shared<const Cloud>(read_cloud(p->input.cloud));
+      if (cloud->points.empty()) throw DataError(p->input.cloud, "the survey cloud holds no usable point");
+      state->cloud = std::move(cloud);
+    } catch (const Error& e) {
+      state->error = e.what();
+      state->error_code = e.code();
     } catch (const std::exception& e) {
       state->error = e.what();
+      state->error_code = ExitCode::internal;
     }
     return state;
   }
@@ -113,7 +121,7 @@ class RunNodes {
       cancelled = true;
     } else {
       const BuildingState& b = *r.b;
-      BuildingResult br{*b.plan, b.cloud.get(), b.error, b.start, current_};
+      BuildingResult br{*b.plan, b.cloud.get(), b.error, b.error_code, b.start, current_};
       auto s = finish_building(br, st_, lib_, store_, ledger_, [&] { return ctx_.is_group_execution_cancelled(); },
                                buildings_written_);
       if (!s) {
@@ -293,6 +301,13 @@ nlohmann::ordered_json run_summary(const RunInputs& inputs, const RunSettings& s
   out["component_seconds_mean"] = nodes.rows_written ? nodes.component_seconds / double(nodes.rows_written) : 0.0;
   out["template_models"] = template_models;
   if (totals.contains("accuracy")) out["accuracy"] = totals["accuracy"];
+  nlohmann::ordered_json failed = nlohmann::json::array();
+  for (const auto& b : all)
+    if (b.value("status", std::string()) == to_string(BuildingStatus::failed))
+      failed.push_back({{"building", b.value("building", std::string())},
+                        {"error", b.value("error", std::string())},
+                        {"exit_code", b.value("exit_code", int(ExitCode::data))}});
+  out["failed_buildings"] = failed;
   out["per_building"] = all;
   return out;
 }
@@ -337,6 +352,16 @@ nlohmann::ordered_json run_buildings(const RunInputs& inputs, const RunSettings&
   return run_summary(inputs, st, plan, nodes, run_id, threads, since(t_run), store.models());
 }
 
+int run_exit_code(const nlohmann::ordered_json& summary) {
+  int code = 0;
+  for (const auto& f : summary.value("failed_buildings", nlohmann::ordered_json::array())) {
+    const int c = f.value("exit_code", int(ExitCode::data));
+    if (c != int(ExitCode::temp_fail)) return c;
+    code = c;
+  }
+  return code;
+}
+
 nlohmann::ordered_json run_status(const fs::path& out) {
   Ledger ledger(out, false);
   nlohmann::ordered_json j;
@@ -347,7 +372,12 @@ nlohmann::ordered_json run_status(const fs::path& out) {
                          {"threads", r.threads}, {"resumed", r.resumed}, {"command", r.command}});
   int done = 0, pending = 0, failed = 0, comps = 0, placed = 0, rejected = 0, skipped = 0, rows = 0;
   j["buildings"] = nlohmann::json::array();
+  nlohmann::ordered_json failed_list = nlohmann::json::array();
   for (const auto& b : ledger.buildings()) {
+    if (b.status == BuildingStatus::failed) {
+      const auto s = nlohmann::ordered_json::parse(b.summary.empty() ? "{}" : b.summary);
+      failed_list.push_back({{"building", b.id}, {"error", b.error}, {"exit_code", s.value("exit_code", int(ExitCode::data))}});
+    }
     const auto rows_b = ledger.components(b.id);
     rows += int(rows_b.size());
     if (b.status == BuildingStatus::done) ++done;
@@ -368,6 +398,7 @@ nlohmann::ordered_json run_status(const fs::path& out) {
   j["summary"] = {{"buildings_done", done}, {"buildings_failed", failed}, {"buildings_pending", pending},
                   {"components", comps}, {"components_finished", rows}, {"placed", placed},
                   {"rejected", rejected}, {"skipped", skipped}};
+  j["failed_buildings"] = failed_list;
   return j;
 }
 

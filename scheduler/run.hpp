@@ -58,11 +58,17 @@ struct RunSettings {
   std::function<void(const RunProgress&)> progress;       // called from the writer (one thread)
 };
 
-// Runs every building of `inputs`; returns the summary (also the CLI's --json). Throws UsageError
-// when `out` already has a ledger and !resume; input errors name the file.
+// Runs every building of `inputs`; returns the summary (also the CLI's --json), whose
+// "failed_buildings" lists each building that could not be loaded with its error and exit class
+// (run_exit_code). Throws UsageError when `out` already has a ledger and !resume; input errors
+// name the file.
 nlohmann::ordered_json run_buildings(const RunInputs& inputs, const RunSettings& settings);
 
-// Summary of a run folder from its ledger (`jishou status`).
+// The exit status a run's summary calls for: 0 when no building failed; 75 when every failed
+// building failed for a retryable reason; else the first other failure's code (65 bad input).
+int run_exit_code(const nlohmann::ordered_json& summary);
+
+// Summary of a run folder from its ledger (`jishou status`), with "failed_buildings" as above.
 nlohmann::ordered_json run_status(const std::filesystem::path& out);
 
 // Seconds a fault-injection point waits, or kills the process (tests): JISHOU_TEST_CRASH =

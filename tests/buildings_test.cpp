@@ -420,7 +420,11 @@ TEST(BuildingInputs, BadCloudBecomesStatusRowsNotACrash) {
   write(b / "building.toml", "name = \"x\"\nroof_type = \"SH\"\ngrade = 1\ncloud = \"scan.ply\"\ndetections = \"d.json\"\n");
   write(b / "d.json", R"({"detections":[{"code":"SHRDECS01","confidence":0.9,"box":{"min":[0,0,0],"max":[1,1,1]}}]})");
   const auto r = run_cli("run '" + b.string() + "' --out '" + (t / "o").string() + "' --json");
-  ASSERT_EQ(r.exit_code, 0) << r.err;
+  ASSERT_EQ(r.exit_code, 65) << r.err;  // a failed building is not a success (its reason on stderr)
+  EXPECT_NE(r.err.find("building bad failed"), std::string::npos) << r.err;
+  const auto summary = nlohmann::json::parse(r.out);
+  ASSERT_EQ(summary["failed_buildings"].size(), 1u);
+  EXPECT_EQ(summary["failed_buildings"][0]["exit_code"], 65);
   const auto p = nlohmann::json::parse(read_file(t / "o" / "bad" / "placements.json"));
   EXPECT_EQ(p["status"], "failed");
   EXPECT_NE(p["error"].get<std::string>().find("scan.ply"), std::string::npos);

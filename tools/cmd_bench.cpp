@@ -44,6 +44,8 @@ double percentile(std::vector<double> v, double p) {
 void run_bench(const BenchOptions& o) {
   const int threads = o.threads > 0 ? o.threads : granted_cpus();
   const auto cases = list_bench_cases(o.dir);
+  if (cases.empty())
+    throw MissingInput(o.dir, "no registration cases here (folders holding template.ply and scan.ply; see FORMAT.md)");
   const std::unique_ptr<ComputeBackend> backend = make_backend(parse_backend(o.backend));
   nlohmann::json out_cases = nlohmann::json::array();
   std::vector<double> errors, secs, st_sampling, st_features, st_coarse, st_fine;

@@ -28,7 +28,8 @@ struct RegisterOptions {
   std::string backend = "cpu";
 };
 
-void run(const RegisterOptions& o) {
+// Exit 65 when the scan cannot be fitted at all (degenerate: too few points, no 3D shape).
+void run(const RegisterOptions& o, int& exit_code) {
   const TemplateSource src = resolve_template(o.templ, o.library);
   const Cloud scan = read_cloud(o.scan);
   RegistrationSettings rs;
@@ -42,6 +43,10 @@ void run(const RegisterOptions& o) {
   RegistrationResult r;
   tbb::task_arena arena(o.threads > 0 ? o.threads : granted_cpus());
   arena.execute([&] { r = register_template(src.mesh, scan, rs); });
+  if (r.status == FitStatus::degenerate) {
+    log_error("{}: {}", o.scan, r.reason);
+    exit_code = int(ExitCode::data);
+  }
   if (o.json) {
     nlohmann::json j = registration_json(r);
     j["template"] = src.label;
@@ -65,7 +70,7 @@ void run(const RegisterOptions& o) {
                            r.seconds.total, r.seconds.sampling, r.seconds.features, r.seconds.coarse, r.seconds.fine);
 }
 
-void setup(CLI::App& app, int&) {
+void setup(CLI::App& app, int& exit_code) {
   auto o = std::make_shared<RegisterOptions>();
   auto* sub = app.add_subcommand("register", "Fit a template (mesh file or library code) into a scan cloud");
   sub->add_option("--template", o->templ, "Template: a mesh file (.ply .obj .stl .off .glb) or a library code")
@@ -83,7 +88,7 @@ void setup(CLI::App& app, int&) {
   sub->footer(example("jishou register --template DHRDEWS01 --scan crop.ply --json\n  "
                       "jishou register --template ../shared/bench/cases/pub01_beast_d_clean/template.ply "
                       "--scan ../shared/bench/cases/pub01_beast_d_clean/scan.ply"));
-  sub->callback([o] { run(*o); });
+  sub->callback([o, &exit_code] { run(*o, exit_code); });
 }
 
 }  // namespace

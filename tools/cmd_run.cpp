@@ -99,6 +99,11 @@ void run(const RunOptions& o, int& exit_code, const std::string& command) {
                                a["false_placements"].get<int>(), a["missed"].get<int>());
     }
   }
+  // Buildings that could not be loaded: named on stderr, and the exit status says so (65 bad input,
+  // 75 when every one of them is retryable). A cluster task keeps its own exit code (gather lists them).
+  for (const auto& f : s["failed_buildings"])
+    log_error("building {} failed: {}", f["building"].get<std::string>(), f["error"].get<std::string>());
+  if (o.shard.empty() && exit_code == 0) exit_code = run_exit_code(s);
   if (s["status"] == "cancelled" && !o.shard.empty()) {
     log_warn("task cancelled{}; its results are in the task file, exit {} (run it again to continue)",
              g_signal ? fmt::format(" by signal {}", g_signal.load()) : "", exit_code);
@@ -108,12 +113,13 @@ void run(const RunOptions& o, int& exit_code, const std::string& command) {
   }
 }
 
-void status(const std::string& dir, bool json) {
+void status(const std::string& dir, bool json, int& exit_code) {
   if (is_cluster_run(dir)) {  // tasks pending, running, done, failed (from the task files and squeue)
     print_cluster_status(dir, json);
     return;
   }
   const nlohmann::ordered_json s = run_status(dir);
+  exit_code = run_exit_code(s);  // a run with failed buildings is not a success
   if (json) {
     std::cout << s.dump(1) << "\n";
     return;
@@ -131,6 +137,8 @@ void status(const std::string& dir, bool json) {
                            t["buildings_done"].get<int>(), t["buildings_failed"].get<int>(),
                            t["buildings_pending"].get<int>(), t["components_finished"].get<int>(),
                            t["components"].get<int>());
+  for (const auto& f : s["failed_buildings"])
+    std::cout << fmt::format("failed: {}: {}\n", f["building"].get<std::string>(), f["error"].get<std::string>());
 }
 
 void setup(CLI::App& app, int& exit_code) {
@@ -172,7 +180,7 @@ void setup(CLI::App& app, int& exit_code) {
   st->add_option("dir", *dir, "The --out folder of a run")->required();
   st->add_flag("--json", *json, "Print as JSON");
   st->footer(example("jishou status results"));
-  st->callback([dir, json] { status(*dir, *json); });
+  st->callback([dir, json, &exit_code] { status(*dir, *json, exit_code); });
 }
 
 }  // namespace

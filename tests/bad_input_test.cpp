@@ -1,0 +1,123 @@
+// Bad input through the CLI, as a table: each row makes its inputs, runs one command, and checks
+// the exit status, a phrase the message must hold, and the files that must (not) be there. A
+// night run must never report success over a failure nor substitute one thing for another.
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fmt/format.h>
+#include <functional>
+#include <nlohmann/json.hpp>
+#include <string>
+#include <vector>
+
+#include "library/atomic_file.hpp"
+#include "tests/test_support.hpp"
+
+namespace {
+namespace fs = std::filesystem;
+using namespace jishou;
+
+// An ASCII PLY of n points on a small slanted grid (a valid, tiny survey), or of n NaN points.
+std::string ply(int n, bool nan = false) {
+  std::string s = fmt::format("ply\nformat ascii 1.0\nelement vertex {}\nproperty double x\nproperty double y\n"
+                              "property double z\nend_header\n", n);
+  for (int i = 0; i < n; ++i)
+    s += nan ? "nan nan nan\n" : fmt::format("{} {} {}\n", 500000 + 0.01 * (i % 10), 4400000 + 0.01 * (i / 10), 50 + 0.003 * i);
+  return s;
+}
+
+void building(const fs::path& dir, const std::string& cloud_bytes, const std::string& detections = "") {
+  fs::create_directories(dir);
+  test::write_bytes(dir / "scan.ply", cloud_bytes);
+  std::string toml = "name = \"hall\"\nroof_type = \"DG\"\ngrade = 7\ncloud = \"scan.ply\"\n";
+  if (!detections.empty()) {
+    test::write_bytes(dir / "detections.json", detections);
+    toml += "detections = \"detections.json\"\n";
+  }
+  test::write_bytes(dir / "building.toml", toml);
+}
+
+struct Row {
+  std::string name;
+  std::function<void(const fs::path&)> make;  // inputs under the folder
+  std::string args;                           // {} = the folder
+  int exit_code;
+  std::string phrase;                         // in stderr or stdout
+  std::function<void(const fs::path&)> check = nullptr;  // more assertions on the outputs
+};
+
+std::vector<Row> rows() {
+  return {
+      {"run: a building whose cloud is empty fails with the reason, exit 65",
+       [](const fs::path& t) { building(t / "b", ply(0)); }, "run '{}/b' --out '{}/r'", 65, "holds no usable point",
+       [](const fs::path& t) {
+         const auto pj = nlohmann::json::parse(read_file(t / "r" / "b" / "placements.json"));
+         EXPECT_EQ(pj["status"], "failed");
+       }},
+      {"run: a building whose cloud is random bytes fails, exit 65",
+       [](const fs::path& t) { building(t / "b", "\x01\x02garbage\xff not a cloud"); }, "run '{}/b' --out '{}/r'", 65,
+       "scan.ply", nullptr},
+      {"run: a complex with one bad building exits 65, names it, and status says so",
+       [](const fs::path& t) {
+         building(t / "good", ply(200));
+         building(t / "bad", ply(3, true));
+         test::write_bytes(t / "complex.toml", "name = \"site\"\nbuildings = [\"good\", \"bad\"]\n");
+       },
+       "run '{}/complex.toml' --out '{}/r' --json", 65, "building bad failed",
+       [](const fs::path& t) {
+         const auto st = test::run_cli("status '" + (t / "r").string() + "'");
+         EXPECT_EQ(st.exit_code, 65) << st.out << st.err;
+         EXPECT_NE(st.out.find("failed: bad:"), std::string::npos) << st.out;
+         EXPECT_EQ(nlohmann::json::parse(read_file(t / "r" / "good" / "placements.json"))["status"], "done");
+       }},
+      {"run: a code the library lacks is skipped, never placed as an alternative",
+       [](const fs::path& t) {
+         building(t / "b", ply(200),
+                  R"({"detections": [{"id": "d0", "code": "DGRDEZS77", "confidence": 0.9,
+                      "alternatives": [{"code": "DGRDEZS01", "confidence": 0.5}],
+                      "box": {"min": [500000, 4400000, 50], "max": [500000.1, 4400000.2, 50.6]}}]})");
+       },
+       "run '{}/b' --out '{}/r'", 0, "0 placed",
+       [](const fs::path& t) {
+         const auto pj = nlohmann::json::parse(read_file(t / "r" / "b" / "placements.json"));
+         const auto& c = pj["components"][0];
+         EXPECT_EQ(c["status"], "skipped");
+         EXPECT_EQ(c["code"], "DGRDEZS77");
+         EXPECT_NE(c["reason"].get<std::string>().find("not in the library"), std::string::npos) << c["reason"];
+         EXPECT_TRUE(c["tried"].empty());
+       }},
+      {"register: a scan without a usable point exits 65", [](const fs::path& t) { test::write_bytes(t / "s.ply", ply(4, true)); },
+       "register --template DGRDEZS01 --scan '{}/s.ply'", 65, "only 0 scan points", nullptr},
+      {"bench: a folder without cases exits 66", [](const fs::path& t) { fs::create_directories(t / "none"); },
+       "bench '{}/none'", 66, "no registration cases", nullptr},
+      {"cloud info: an all-NaN file has no bounding box and exits 65",
+       [](const fs::path& t) { test::write_bytes(t / "n.ply", ply(5, true)); }, "cloud info '{}/n.ply' --json", 65,
+       "no usable point", nullptr},
+  };
+}
+
+TEST(BadInput, EveryRowGetsItsExitCodeAndMessage) {
+  for (const Row& r : rows()) {
+    SCOPED_TRACE(r.name);
+    const test::TempDir tmp;
+    r.make(tmp.path());
+    const std::string t = tmp.path().string();
+    const auto res = test::run_cli(fmt::format(fmt::runtime(r.args), t, t));
+    EXPECT_EQ(res.exit_code, r.exit_code) << res.out << res.err;
+    EXPECT_NE((res.err + res.out).find(r.phrase), std::string::npos) << "stderr: " << res.err << "\nstdout: " << res.out;
+    if (r.check) r.check(tmp.path());
+  }
+}
+
+TEST(BadInput, CloudInfoOfAnAllNanFileSaysNoBoundingBox) {
+  const test::TempDir tmp;
+  test::write_bytes(tmp / "n.ply", ply(5, true));
+  const auto res = test::run_cli("cloud info '" + (tmp / "n.ply").string() + "' --json");
+  EXPECT_EQ(res.exit_code, 65);
+  const auto j = nlohmann::json::parse(res.out);
+  EXPECT_TRUE(j["bbox"].is_null()) << res.out;
+  EXPECT_EQ(j["points"], 0);
+  EXPECT_EQ(j["dropped_nonfinite"], 5);
+}
+
+}  // namespace

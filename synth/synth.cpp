@@ -374,15 +374,8 @@ SynthSettings gate_of_supreme_harmony() {
   return s;
 }
 
-SynthReport synth_building(const Library& lib, const SynthSettings& st, const fs::path& dir) {
-  if (roof_index(st.roof_type) == 0 && st.roof_type != "DH")
-    throw UsageError(fmt::format("synth: '{}' is not a roof type (DH DG DP SH SA SP SO SG SF)", st.roof_type));
-  {
-    const RuleCheck rc = check_ridge_count(st.roof_type, st.grade);
-    if (!rc.ok) throw UsageError(fmt::format("synth: grade {}: {}", st.grade, rc.reasons.front()));
-  }
-  CounterRng rng(st.seed, 0x5E7A);
-  const Roof roof = build_roof(st.roof_type, st.grade, rng);
+// The roof's own geometry: slopes (tiled), ridge solids, walls and columns.
+SceneMesh roof_scene(const Roof& roof) {
   SceneMesh scene;
   for (const auto& p : roof.slopes) add_slope(scene, p);
   for (const auto& r : roof.ridges) {
@@ -393,9 +386,15 @@ SynthReport synth_building(const Library& lib, const SynthSettings& st, const fs
   }
   for (const auto& [lo, hi] : roof.walls) add_box(scene, Eigen::Matrix3d::Identity(), Vector3d::Zero(), lo, hi);
 
-  // ---- components, by the library's rules ----
+  return scene;
+}
+
+// The decorative components by the library's rules: wen shou at the main-ridge ends, the zou shou
+// row and chui shou on every beast ridge, chui shou on the gable ridges, tao shou under the eave
+// corners, tile ends along the eaves. Each is added to the scene; `pick` chooses the variants.
+std::vector<Placed> place_components(const Library& lib, const SynthSettings& st, const Roof& roof, SceneMesh& scene,
+                                     CounterRng& rng, std::uint64_t pick) {
   TemplateCache cache{lib, {}};
-  const std::uint64_t pick = rng.next_u64();
   std::vector<Placed> comps;
   auto place = [&](const Entry& e, double yaw, const Vector3d& base, bool eave, const Vector3d& outward) {
     const Mesh& m = cache.get(e);
@@ -486,8 +485,19 @@ SynthReport synth_building(const Library& lib, const SynthSettings& st, const fs
     }
   }
 
-  // ---- the survey ----
-  const Vector3d origin = st.offset + Vector3d(st.position.x(), st.position.y(), 0);
+  return comps;
+}
+
+struct SurveyResult {
+  Cloud cloud;
+  std::vector<std::pair<Vector3d, double>> fp_sites;  // where the simulated detector's false positives sit
+};
+
+// The survey: a UAV flight, ground views and close views of every component and of the false
+// positives' sites, ray cast with Embree, noise added; full survey coordinates at `origin`.
+SurveyResult survey_building(const SynthSettings& st, const Roof& roof, const SceneMesh& scene,
+                             const std::vector<Placed>& comps, const Vector3d& origin, CounterRng& rng) {
+  auto yaw_of = [](const Vector3d& v) { return std::atan2(v.y(), v.x()); };
   EmbreeScene embree(scene.mesh, st.id);
   std::vector<Ray> rays;
   std::uint64_t view_index = 0;
@@ -541,7 +551,8 @@ SynthReport synth_building(const Library& lib, const SynthSettings& st, const fs
   };
   for (const Placed& p : comps) close_views(0.5 * (p.lo + p.hi), p.size, p.eave, p.outward);
   // False-positive sites: bare ridge stretches and slope centres, as a detector might flag them.
-  std::vector<std::pair<Vector3d, double>> fp_sites;
+  SurveyResult out;
+  std::vector<std::pair<Vector3d, double>>& fp_sites = out.fp_sites;
   for (int k = 0; k < st.false_positives; ++k) {
     Vector3d c;
     if (k % 2 == 0 && roof.main_ridge >= 0) {
@@ -559,7 +570,7 @@ SynthReport synth_building(const Library& lib, const SynthSettings& st, const fs
   }
   std::vector<RayHit> hits(rays.size());
   embree.intersect(rays, hits);
-  Cloud cloud;
+  Cloud& cloud = out.cloud;
   cloud.origin = origin;
   CounterRng noise(st.seed, 0xA015E);
   for (std::size_t i = 0; i < rays.size(); ++i) {
@@ -570,7 +581,19 @@ SynthReport synth_building(const Library& lib, const SynthSettings& st, const fs
   }
   if (cloud.points.empty()) throw UsageError("synth: the virtual survey saw nothing");
 
-  // ---- truth and detections ----
+  return out;
+}
+
+struct SimulatedDetector {
+  nlohmann::ordered_json truth, detections;
+};
+
+// truth.json of the placed components and a detector's output over them: misses, box noise,
+// low confidences, confused classes and false positives at the survey's false-positive sites.
+SimulatedDetector simulate_detector(const Library& lib, const SynthSettings& st, const std::vector<Placed>& comps,
+                                    const std::vector<std::pair<Vector3d, double>>& fp_sites, const Vector3d& origin,
+                                    CounterRng& rng, std::uint64_t pick) {
+  const std::string& rt = st.roof_type;
   auto to_world = [&](const Eigen::Matrix4d& T) {
     Eigen::Matrix4d W = T;
     W.topRightCorner<3, 1>() += origin;
@@ -641,6 +664,29 @@ SynthReport synth_building(const Library& lib, const SynthSettings& st, const fs
     det["detections"].push_back(d);
   }
 
+  return {truth, det};
+}
+
+SynthReport synth_building(const Library& lib, const SynthSettings& st, const fs::path& dir) {
+  if (roof_index(st.roof_type) == 0 && st.roof_type != "DH")
+    throw UsageError(fmt::format("synth: '{}' is not a roof type (DH DG DP SH SA SP SO SG SF)", st.roof_type));
+  {
+    const RuleCheck rc = check_ridge_count(st.roof_type, st.grade);
+    if (!rc.ok) throw UsageError(fmt::format("synth: grade {}: {}", st.grade, rc.reasons.front()));
+  }
+  // One random stream through every stage, in this order (the outputs depend on it).
+  CounterRng rng(st.seed, 0x5E7A);
+  const Roof roof = build_roof(st.roof_type, st.grade, rng);
+  SceneMesh scene = roof_scene(roof);
+  const std::uint64_t pick = rng.next_u64();
+  const std::vector<Placed> comps = place_components(lib, st, roof, scene, rng, pick);
+  const Vector3d origin = st.offset + Vector3d(st.position.x(), st.position.y(), 0);
+  const SurveyResult survey = survey_building(st, roof, scene, comps, origin, rng);
+  SimulatedDetector sim = simulate_detector(lib, st, comps, survey.fp_sites, origin, rng, pick);
+  nlohmann::ordered_json& truth = sim.truth;
+  const nlohmann::ordered_json& det = sim.detections;
+  const Cloud& cloud = survey.cloud;
+  const std::string& rt = st.roof_type;
   fs::create_directories(dir);
   SynthPhotoReport photos;
   if (st.photos) {

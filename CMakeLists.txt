@@ -24,6 +24,10 @@ function(jishou_warnings target)
 endfunction()
 
 # One static library per room (folder); an INTERFACE target while a room has no sources yet.
+# Each room's include root (build/rooms/<room>/, holding only a link to the room's folder) is
+# public: a target sees "room/…" headers of its own room and of the rooms it links, nothing else,
+# so an include of a room outside the link closure fails to compile (scripts/check_layering.sh
+# checks the README's exact table).
 function(jishou_add_room name)
   file(GLOB sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
   if(sources)
@@ -34,6 +38,10 @@ function(jishou_add_room name)
     add_library(jishou_${name} INTERFACE)
     set(scope INTERFACE)
   endif()
+  set(root ${PROJECT_BINARY_DIR}/rooms/${name})
+  file(MAKE_DIRECTORY ${root})
+  file(CREATE_LINK ${CMAKE_CURRENT_SOURCE_DIR} ${root}/${name} SYMBOLIC)
+  target_include_directories(jishou_${name} ${scope} ${root})
   add_library(jishou::${name} ALIAS jishou_${name})
   set(JISHOU_ROOM_SCOPE ${scope} PARENT_SCOPE)
 endfunction()
@@ -70,6 +78,7 @@ add_subdirectory(tools)
 if(JISHOU_BUILD_TESTS OR JISHOU_BUILD_PERF)
   add_library(jishou_fixtures STATIC tests/fixtures.cpp)
   target_link_libraries(jishou_fixtures PUBLIC jishou::library)
+  target_include_directories(jishou_fixtures PUBLIC ${PROJECT_SOURCE_DIR})  # tests/ and perf/ may include every room
   jishou_warnings(jishou_fixtures)
 endif()
 if(JISHOU_BUILD_TESTS)

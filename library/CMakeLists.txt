@@ -1,7 +1,6 @@
 # jishou::library — codes, catalogue, template meshes and their I/O, rules, and the small
 # shared utilities (errors, logging, atomic files, counter-based random numbers) every room uses.
 jishou_add_room(library)
-target_include_directories(jishou_library PUBLIC ${PROJECT_SOURCE_DIR})
 # tinyobjloader's double build (TINYOBJLOADER_USE_DOUBLE): survey-size OBJ coordinates keep mm.
 # Never link the float build beside it: both define the same tinyobj:: symbols.
 find_package(TinyGLTF REQUIRED)

@@ -3,8 +3,11 @@
 #include <fmt/format.h>
 
 #include <algorithm>
+#include <map>
 
 #include "engine/backend_choice.hpp"
+#include "library/catalogue.hpp"
+#include "library/log.hpp"
 #include "library/sha256.hpp"
 #include "scheduler/outputs.hpp"
 #include "scheduler/photo_input.hpp"
@@ -32,6 +35,38 @@ void add_ridge_infill(BuildingPlan& p, const Library& lib, const RidgeInfillSett
       d.id += "'";
     p.detections.push_back(std::move(d));
   }
+}
+
+// Whether the library has a template of `e`'s kind (category and beast) for `roof_type`.
+bool has_kind_for_roof(const Library& lib, const Entry& e, const std::string& roof_type) {
+  for (const Entry& o : lib.entries)
+    if (o.category == e.category && o.beast == e.beast && o.code.compare(0, 2, roof_type) == 0) return true;
+  return false;
+}
+
+// Rule violations of the inputs are said, not silently taken: a grade the ridge rule does not allow
+// for the roof type, and detections mostly coded for another roof type although the library has
+// the same kind of template for building.toml's.
+void warn_on_rule_violations(const BuildingInput& b, const std::vector<Detection>& detections, const Library& lib) {
+  const fs::path file = b.dir / kBuildingFile;
+  if (const RuleCheck rc = check_ridge_count(b.roof_type, b.grade); !rc.ok)
+    log_warn("{}: grade {} on a {} roof: {} (the ridge rows are still checked against it)", file.string(), b.grade,
+             b.roof_type, rc.reasons.front());
+  std::map<std::string, int> roofs;
+  int coded = 0, other = 0;
+  for (const Detection& d : detections) {
+    const Entry* e = d.code.empty() ? nullptr : lib.find(d.code);
+    if (!e) continue;
+    ++coded;
+    if (e->code.compare(0, 2, b.roof_type) != 0 && has_kind_for_roof(lib, *e, b.roof_type)) {
+      ++other;
+      ++roofs[e->code.substr(0, 2)];
+    }
+  }
+  if (other == 0 || 2 * other <= coded) return;
+  const auto most = std::max_element(roofs.begin(), roofs.end(), [](const auto& x, const auto& y) { return x.second < y.second; });
+  log_warn("{}: roof_type {} but {} of {} detections' codes are of other roof types (most: {}, {}) although the library "
+           "has them for {}", file.string(), b.roof_type, other, coded, most->first, most->second, b.roof_type);
 }
 
 }  // namespace
@@ -84,6 +119,7 @@ RunPlan plan_run(const RunInputs& inputs, const RunSettings& st, const Library& 
       p->detections = std::move(pd.detections);
       p->photos = std::move(pd.report);
     }
+    warn_on_rule_violations(p->input, p->detections, lib);
     add_ridge_infill(*p, lib, st.ridge_infill);
     if (same) {
       for (const auto& c : ledger.components(p->input.id))

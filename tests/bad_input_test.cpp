@@ -26,10 +26,10 @@ std::string ply(int n, bool nan = false) {
   return s;
 }
 
-void building(const fs::path& dir, const std::string& cloud_bytes, const std::string& detections = "") {
+void building(const fs::path& dir, const std::string& cloud_bytes, const std::string& detections = "", int grade = 7) {
   fs::create_directories(dir);
   test::write_bytes(dir / "scan.ply", cloud_bytes);
-  std::string toml = "name = \"hall\"\nroof_type = \"DG\"\ngrade = 7\ncloud = \"scan.ply\"\n";
+  std::string toml = fmt::format("name = \"hall\"\nroof_type = \"DG\"\ngrade = {}\ncloud = \"scan.ply\"\n", grade);
   if (!detections.empty()) {
     test::write_bytes(dir / "detections.json", detections);
     toml += "detections = \"detections.json\"\n";
@@ -86,6 +86,24 @@ std::vector<Row> rows() {
          EXPECT_NE(c["reason"].get<std::string>().find("not in the library"), std::string::npos) << c["reason"];
          EXPECT_TRUE(c["tried"].empty());
        }},
+      {"run: an even grade is run but said", [](const fs::path& t) { building(t / "b", ply(200), "", 4); },
+       "run '{}/b' --out '{}/r'", 0, "grade 4 on a DG roof", nullptr},
+      {"run: detections coded for another roof type are run but said",
+       [](const fs::path& t) {
+         building(t / "b", ply(200),
+                  R"({"detections": [{"id": "d0", "code": "SARDEZS02", "confidence": 0.9,
+                      "box": {"min": [500000, 4400000, 50], "max": [500000.1, 4400000.2, 50.6]}}]})");
+       },
+       "run '{}/b' --out '{}/r'", 0, "roof_type DG but 1 of 1 detections' codes are of other roof types", nullptr},
+      {"synth: --preset with --complex is refused, nothing written",
+       [](const fs::path&) {}, "synth --preset taihemen --complex 3 --out '{}/s'", 2, "excludes",
+       [](const fs::path& t) { EXPECT_FALSE(fs::exists(t / "s")); }},
+      {"synth: --preset with --seed is refused (the preset fixes its seed)",
+       [](const fs::path&) {}, "synth --preset taihemen --seed 5 --out '{}/s'", 2, "excludes",
+       [](const fs::path& t) { EXPECT_FALSE(fs::exists(t / "s")); }},
+      {"demo: an unknown --code is refused before anything is written",
+       [](const fs::path&) {}, "demo --code ZZZ --out '{}/d'", 2, "--code ZZZ: not in the starter library",
+       [](const fs::path& t) { EXPECT_FALSE(fs::exists(t / "d")); }},
       {"register: a scan without a usable point exits 65", [](const fs::path& t) { test::write_bytes(t / "s.ply", ply(4, true)); },
        "register --template DGRDEZS01 --scan '{}/s.ply'", 65, "only 0 scan points", nullptr},
       {"bench: a folder without cases exits 66", [](const fs::path& t) { fs::create_directories(t / "none"); },

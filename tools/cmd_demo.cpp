@@ -37,6 +37,10 @@ struct DemoOptions {
 
 void run_demo(const DemoOptions& o) {
   const fs::path out = o.out;
+  // Arguments before any file is written: the code must be one of the starter library's (its
+  // cached copy answers without writing OUT).
+  if (!fs::exists(out / "library" / "catalogue.json") && !starter_library().find(o.code))
+    throw UsageError(fmt::format("--code {}: not in the starter library (see `jishou library list`)", o.code));
   const Library lib = fs::exists(out / "library" / "catalogue.json") ? load_library(out / "library")
                                                                       : write_starter_library(out / "library");
   const Entry* e = lib.find(o.code);

@@ -69,12 +69,16 @@ void setup(CLI::App& app, int&) {
   auto o = std::make_shared<SynthOptions>();
   auto* sub = app.add_subcommand("synth", "Make a synthetic surveyed building (or a complex) with truth and detections");
   sub->add_option("--out", o->out, "Output folder (the building folder, or the complex folder)")->required();
-  sub->add_option("--roof-type", o->roof_type, "Roof type: DH DG DP SH SA SP SO SG SF");
-  sub->add_option("--grade", o->grade, "Zou shou behind the immortal on each beast ridge (odd, ≤ 9; 10 on DH)");
-  sub->add_option("--preset", o->preset, "A preset building: taihemen (Gate of Supreme Harmony, DG, 7 beasts, 58 components)");
-  sub->add_option("--complex", o->complex, "Make a complex of N buildings of mixed types (DIR/complex.toml)");
-  sub->add_option("--seed", o->seed, "Random seed");
-  sub->add_option("--id", o->id, "Building id (folder name in truth.json; default: building, or the preset's)");
+  auto* roof = sub->add_option("--roof-type", o->roof_type, "Roof type: DH DG DP SH SA SP SO SG SF");
+  auto* grade = sub->add_option("--grade", o->grade, "Zou shou behind the immortal on each beast ridge (odd, ≤ 9; 10 on DH)");
+  auto* preset = sub->add_option("--preset", o->preset, "A preset building: taihemen (Gate of Supreme Harmony, DG, 7 beasts, 58 components)");
+  auto* complex = sub->add_option("--complex", o->complex, "Make a complex of N buildings of mixed types (DIR/complex.toml)");
+  auto* seed = sub->add_option("--seed", o->seed, "Random seed (not with --preset: the preset fixes its own)");
+  auto* id = sub->add_option("--id", o->id, "Building id (folder name in truth.json; default: building, or the preset's)");
+  // A preset fixes its building (type, grade, seed) and is one building; a complex mixes types and
+  // grades and names its buildings. Options they would ignore are refused, not dropped silently.
+  preset->excludes(complex)->excludes(roof)->excludes(grade)->excludes(seed);
+  complex->excludes(roof)->excludes(grade)->excludes(id);
   sub->add_option("--library", o->library, "Library folder (default: the starter library)");
   sub->add_option("--false-positives", o->false_positives, "False detections per building")->check(CLI::Range(0, 50));
   sub->add_flag("--no-tile-ends", o->no_tile_ends, "Leave out the round tile ends along the eaves");

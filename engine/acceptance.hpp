@@ -22,6 +22,7 @@ struct FitQuality {
   double inlier_ratio = 0;     // supporting scan points / scan points used
   std::size_t inliers = 0;
   bool scale_at_bound = false; // a per-axis scale hit its bound (the fit leans on the bounds)
+  // Diagnostics (RegistrationSettings::diagnostics; the defaults when not measured):
   double scan_noise_m = 0;     // the scan's own noise where the template sits: median local-plane residual (m)
   double explained = 1;        // fraction of the scan points in the placed template's box that lie on it
   double runner_up = 0;        // best refined penalty over the best distinct other pose's (1: a tie; 0: none)

@@ -390,7 +390,7 @@ class RegistrationChain {
       Hypothesis scored = score_pose(icp.T, rescore_set, cs_);
       scored.penalty += scan_term(icp.T);
       if (st_.observer) st_.observer("refined", full(icp.T), scored.penalty);
-      refined_.push_back({icp.T, scored.penalty});
+      if (st_.diagnostics) refined_.push_back({icp.T, scored.penalty});
       if (scored.penalty < best_penalty) {
         best_penalty = scored.penalty;
         best_T = icp.T;
@@ -404,7 +404,7 @@ class RegistrationChain {
   ScalingIcpResult final_fit(Similarity best_T, double t_candidates) {
     const auto crop = crop_to_template(scan_, best_T, tlo_, thi_, st_.scales.final_crop_of_size * templ_.size * s0_);
     const auto sub = pick(crop, st_.fine_points, st_.seed ^ kSaltFinal);
-    r_.quality.scan_noise_m = local_plane_noise(crop);
+    if (st_.diagnostics) r_.quality.scan_noise_m = local_plane_noise(crop);
     ScalingIcpSettings f = fine_settings_for(best_T);
     const NearestIndex sub_index(sub, float(kIndexCellVoxels * voxel_));
     ScalingIcpSettings fi = f;
@@ -502,8 +502,10 @@ class RegistrationChain {
     const float reach = float(st_.acceptance.tolerance_m * (1 + kBoundSlack));  // bounded search, then the exact test
     for (const auto& p : rescoring_points_) covered += score_tree_->nearest_within(T.applyf(p), reach).second <= tol2;
     r_.quality.coverage = double(covered) / double(std::max<std::size_t>(1, rescoring_points_.size()));
-    r_.quality.explained = explained_fraction(T, st_.acceptance.tolerance_m);
-    r_.quality.runner_up = runner_up_ratio(T);
+    if (st_.diagnostics) {
+      r_.quality.explained = explained_fraction(T, st_.acceptance.tolerance_m);
+      r_.quality.runner_up = runner_up_ratio(T);
+    }
     const ScaleEstimate& se = r_.scale_estimate;
     for (int j = 0; j < 3; ++j)
       r_.quality.scale_at_bound =

@@ -107,6 +107,8 @@ struct RegistrationSettings {
   int yaw_seeds = 12;                  // with a region and up_axis: also start the fine stage upright at the region's
                                        // centre, scaled to its height, in this many headings (0: coarse hypotheses only)
   std::size_t min_points = 10;         // fewer scan points → degenerate
+  bool diagnostics = false;            // also measure FitQuality's scan_noise_m, explained, runner_up (a few ms;
+                                       // register and bench report them, the run does not need them)
   const ComputeBackend* backend = nullptr;  // FPFH, matching and SAC-IA scoring (null: the oneTBB CPU path)
   // Diagnostics only: called with (stage, T template → world in full coordinates, score) for each
   // coarse hypothesis kept ("coarse"), each refined candidate ("refined") and the result ("final").

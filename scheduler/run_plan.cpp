@@ -72,7 +72,7 @@ void warn_on_rule_violations(const BuildingInput& b, const std::vector<Detection
 }  // namespace
 
 std::string run_config_hash(const RunSettings& st, const Library& lib) {
-  const nlohmann::ordered_json cfg = {
+  nlohmann::ordered_json cfg = {
       {"format", "jishou-run-1"},
       {"seed", st.seed},
       {"crop_margin_fraction", st.crop_margin_fraction},
@@ -87,11 +87,10 @@ std::string run_config_hash(const RunSettings& st, const Library& lib) {
        {st.consistency.enabled, st.consistency.min_members, st.consistency.min_coverage_ratio,
         st.consistency.max_size_ratio}},
       {"library", sha256_file_hex(lib.dir / kCatalogueFile)}};
-  nlohmann::ordered_json all = cfg;
   // The CPU path is the default and was never named; another backend's scores differ within its
   // bound, so it is part of the configuration (earlier ledgers of CPU runs still resume).
-  if (st.backend != BackendKind::cpu) all["backend"] = backend_name(st.backend);
-  return sha256_hex(all.dump());
+  if (st.backend != BackendKind::cpu) cfg["backend"] = backend_name(st.backend);
+  return sha256_hex(cfg.dump());
 }
 
 RunPlan plan_run(const RunInputs& inputs, const RunSettings& st, const Library& lib, const std::string& config_hash,

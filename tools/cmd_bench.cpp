@@ -63,6 +63,7 @@ void run_bench(const BenchOptions& o) {
     rs.up_any_axis = !o.no_up_prior;
     if (!o.up_axis.empty()) rs.up_axis = parse_axis(o.up_axis, "--up-axis");
     rs.backend = backend.get();
+    rs.diagnostics = true;
     rs.region = c.region;  // the location prior a run gives
     if (o.diagnose && c.truth)
       rs.observer = [&](const char* stage, const Eigen::Matrix4d& T, double score) {

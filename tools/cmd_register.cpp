@@ -40,6 +40,7 @@ void run(const RegisterOptions& o, int& exit_code) {
   else if (src.up_axis) rs.up_axis = src.up_axis;
   const std::unique_ptr<ComputeBackend> backend = make_backend(parse_backend(o.backend));
   rs.backend = backend.get();
+  rs.diagnostics = true;
   RegistrationResult r;
   tbb::task_arena arena(o.threads > 0 ? o.threads : granted_cpus());
   arena.execute([&] { r = register_template(src.mesh, scan, rs); });

@@ -67,7 +67,10 @@ void type_of(const nlohmann::json& j, const std::string& where, const fs::path& 
     label = j["class"].get<std::string>();
     bool known = false;
     for (const auto& c : detector_classes()) known = known || label == c.label;
-    if (!known) throw DataError(file, fmt::format("{}: unknown detector class '{}'", where, label));
+    for (const char* n : slot_component_names()) known = known || label == n;
+    if (!known)
+      throw DataError(file, fmt::format("{}: unknown detector class '{}' (nor a slot component: {})", where, label,
+                                        fmt::join(slot_component_names(), " ")));
   }
 }
 

@@ -57,6 +57,10 @@ struct DetectorClass {
   Beast beast;
 };
 std::span<const DetectorClass> detector_classes();
+// Components outside the detector's classes that the roof's slot rules place, by pinyin name (the
+// entries' names.pinyin): tile ends "goutou" and "dishui", the finial "baoding". Detections may
+// name them as their class; the run expands such a class to the library's entries of that name.
+std::span<const char* const> slot_component_names();
 
 // LoD → registration acceptance tolerance (m). The seed lists LoD 300 at 0.01 m; the project
 // brief fixes LoD 300 at 0.02 m (its acceptance tolerance), which this table follows.

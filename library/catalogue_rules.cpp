@@ -168,6 +168,11 @@ RuleCheck check_ridge_row(std::string_view roof_type, std::span<const Beast> row
   return r;
 }
 
+std::span<const char* const> slot_component_names() {
+  static const char* const names[] = {"goutou", "dishui", "baoding"};
+  return names;
+}
+
 std::span<const DetectorClass> detector_classes() { return {kDetector, std::size(kDetector)}; }
 
 std::span<const LodTolerance> lod_tolerance_table() { return {kLod, std::size(kLod)}; }

@@ -71,17 +71,18 @@ BuildingInput load_building(const fs::path& dir) {
   b.id = b.dir.filename().string();
   if (b.id.empty()) b.id = b.dir.parent_path().filename().string();
   b.name = get_string(t, file, "name", true);
-  b.roof_type = get_string(t, file, "roof_type", true);
-  bool roof_ok = false;
+  b.roof_type = get_string(t, file, "roof_type", false);  // absent: the roof fit chooses it
+  bool roof_ok = b.roof_type.empty();
   for (const auto& r : roof_type_table()) roof_ok = roof_ok || b.roof_type == r.code;
   if (!roof_ok)
     throw DataError(file, fmt::format("key 'roof_type': '{}' is not a roof type (DH DG DP SH SA SP SO SG SF)", b.roof_type));
-  const toml::node* g = t.get("grade");
-  if (!g) throw DataError(file, "missing key 'grade'");
-  const auto gv = g->value<std::int64_t>();
-  if (!g->is_integer() || !gv) throw DataError(file, "key 'grade' must be an integer");
-  if (*gv < 0 || *gv > 10) throw DataError(file, fmt::format("key 'grade': {} is outside 0..10", *gv));
-  b.grade = int(*gv);
+  b.grade = -1;  // absent: the zou shou rows the roof stage finds say it
+  if (const toml::node* g = t.get("grade")) {
+    const auto gv = g->value<std::int64_t>();
+    if (!g->is_integer() || !gv) throw DataError(file, "key 'grade' must be an integer");
+    if (*gv < 0 || *gv > 10) throw DataError(file, fmt::format("key 'grade': {} is outside 0..10", *gv));
+    b.grade = int(*gv);
+  }
   b.cloud = existing_file(b.dir, get_string(t, file, "cloud", true), file, "cloud");
   if (auto s = get_string(t, file, "detections", false); !s.empty())
     b.detections = existing_file(b.dir, s, file, "detections");

@@ -16,8 +16,8 @@ struct BuildingInput {
   std::filesystem::path dir;        // the building folder
   std::string id;                   // the folder name (used for OUT/<id>/)
   std::string name;                 // building.toml name
-  std::string roof_type;            // rigid code (DH DG DP SH SA SP SO SG SF)
-  int grade = 0;                    // zou shou behind the immortal on each beast ridge
+  std::string roof_type;            // rigid code (DH DG DP SH SA SP SO SG SF); "" not given (the roof fit says)
+  int grade = -1;                   // zou shou behind the immortal on each beast ridge; −1 not given
   std::filesystem::path cloud;      // survey cloud file (absolute)
   std::optional<std::filesystem::path> detections;  // detections JSON
   std::optional<std::filesystem::path> truth;       // truth.json of a synthetic building

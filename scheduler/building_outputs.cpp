@@ -60,6 +60,7 @@ nlohmann::ordered_json placements_json(const BuildingResult& b, const Library& l
   pj["name"] = p.input.name;
   pj["roof_type"] = p.input.roof_type;
   pj["grade"] = p.input.grade;
+  pj["detections_from"] = std::string(to_string(p.source));
   pj["status"] = to_string(b.load_error.empty() ? BuildingStatus::done : BuildingStatus::failed);
   if (!b.load_error.empty()) pj["error"] = b.load_error;
   pj["survey_offset"] = {offset.x(), offset.y(), offset.z()};
@@ -95,6 +96,8 @@ std::optional<nlohmann::ordered_json> finish_building(BuildingResult& b, const R
   // The rendering's parallel loops run in the graph's context: when it was cancelled meanwhile
   // the image may be cut short, so nothing of this building is written (resume redoes it).
   if (cancelled()) return std::nullopt;
+  if (!p.roof.is_null()) write_text_atomic(dir / "roof.json", p.roof.dump(1) + "\n");
+  if (!p.cloud_detections.is_null()) write_text_atomic(dir / "cloud_detections.json", p.cloud_detections.dump(1) + "\n");
   write_text_atomic(dir / "placements.json", pj.dump(1) + "\n");
   write_text_atomic(dir / "roof.glb", roof_glb_bytes(p.input.id, b.components, mesh, offset));
   if (!image.empty()) write_image_atomic(dir / "preview.png", image, kPreviewWidth, kPreviewHeight);

@@ -151,7 +151,7 @@ std::vector<Candidate> candidates_for(const Detection& d, const Library& lib, co
       if (label == c.label) dc = &c;
     std::map<int, std::vector<std::string>> by_distance;
     for (const Entry& e : lib.entries)
-      if (dc && e.category == dc->category && e.beast == dc->beast)
+      if (dc ? e.category == dc->category && e.beast == dc->beast : e.category == Category::other && e.names.pinyin == label)
         by_distance[std::abs(roof_rank(e.code.substr(0, 2)) - roof_rank(roof))].push_back(e.code);
     if (by_distance.empty()) {
       unknown.push_back(label);

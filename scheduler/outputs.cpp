@@ -64,7 +64,7 @@ nlohmann::ordered_json ridge_check(const BuildingInput& b, const Library& lib, c
     }
     RuleCheck rc = check_ridge_row(b.roof_type, row);
     const int behind = int(row.size()) - (!row.empty() && row[0] == Beast::immortal ? 1 : 0);
-    if (behind != b.grade) {
+    if (b.grade >= 0 && behind != b.grade) {
       rc.ok = false;
       rc.reasons.push_back(fmt::format("{} beasts behind the immortal, building.toml grade says {}", behind, b.grade));
     }

@@ -84,6 +84,11 @@ class RunNodes {
     auto state = std::make_shared<BuildingState>();
     state->plan = p;
     state->start = Clock::now();
+    if (!p->error.empty()) {  // failed at plan time (the roof stage found no roof, …)
+      state->error = p->error;
+      state->error_code = p->error_code;
+      return state;
+    }
     try {
       auto cloud = std::make_shared<const Cloud>(read_cloud(p->input.cloud));
       if (cloud->points.empty()) throw DataError(p->input.cloud, "the survey cloud holds no usable point");

@@ -22,6 +22,7 @@
 #include "engine/acceptance.hpp"
 #include "engine/backend.hpp"
 #include "scheduler/building_input.hpp"
+#include "scheduler/cloud_detections.hpp"
 #include "scheduler/consistency.hpp"
 #include "scheduler/ridge_infill.hpp"
 
@@ -49,6 +50,7 @@ struct RunSettings {
   RidgeInfillSettings ridge_infill;  // zou shou the detector missed, inferred from the ridge row rule
   ConsistencySettings consistency;   // a building's placements checked against each other (support, size)
   BackendKind backend = BackendKind::cpu;  // FPFH, matching and scoring: cpu, opencl or automatic
+  DetectSource detect = DetectSource::automatic;  // where detections come from (scheduler/cloud_detections.hpp)
   OutcomeScorerFactory scorer;       // scores buildings that have truth.json (synth/truth_scoring.hpp); empty: none
   int buildings_in_flight = 2;     // limiter: buildings loaded at once (memory bound)
   int components_in_flight = 0;    // limiter: components registering at once; 0 = 2 × threads

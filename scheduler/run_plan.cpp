@@ -6,6 +6,8 @@
 #include <map>
 
 #include "engine/backend_choice.hpp"
+#include "engine/cloud_io.hpp"
+#include "scheduler/cloud_detections.hpp"
 #include "library/catalogue.hpp"
 #include "library/log.hpp"
 #include "library/sha256.hpp"
@@ -49,7 +51,8 @@ bool has_kind_for_roof(const Library& lib, const Entry& e, const std::string& ro
 // the same kind of template for building.toml's.
 void warn_on_rule_violations(const BuildingInput& b, const std::vector<Detection>& detections, const Library& lib) {
   const fs::path file = b.dir / kBuildingFile;
-  if (const RuleCheck rc = check_ridge_count(b.roof_type, b.grade); !rc.ok)
+  if (b.roof_type.empty()) return;
+  if (const RuleCheck rc = b.grade >= 0 ? check_ridge_count(b.roof_type, b.grade) : RuleCheck{}; !rc.ok)
     log_warn("{}: grade {} on a {} roof: {} (the ridge rows are still checked against it)", file.string(), b.grade,
              b.roof_type, rc.reasons.front());
   std::map<std::string, int> roofs;
@@ -67,6 +70,43 @@ void warn_on_rule_violations(const BuildingInput& b, const std::vector<Detection
   const auto most = std::max_element(roofs.begin(), roofs.end(), [](const auto& x, const auto& y) { return x.second < y.second; });
   log_warn("{}: roof_type {} but {} of {} detections' codes are of other roof types (most: {}, {}) although the library "
            "has them for {}", file.string(), b.roof_type, other, coded, most->first, most->second, b.roof_type);
+}
+
+// The roof stage at plan time (the sequencer needs the detection count): fits the roof, takes
+// the roof type and grade it finds where building.toml leaves them out, and on the cloud path its
+// components as the detections. No roof: the building fails with the reason (it reads the cloud
+// once more, as the photo path does).
+void run_roof_stage(BuildingPlan& p, const Library& lib) {
+  Cloud cloud;
+  try {
+    cloud = read_cloud(p.input.cloud);
+    if (cloud.points.empty()) throw DataError(p.input.cloud, "the survey cloud holds no usable point");
+  } catch (const Error& e) {
+    p.error = e.what();
+    p.error_code = e.code();
+    return;
+  }
+  const RoofFinding f = find_roof(cloud, roof_finder_settings(lib, p.input.roof_type));
+  p.roof = roof_finding_json(f);
+  const std::string where = (p.input.dir / kBuildingFile).string();
+  if (f.status != RoofFindingStatus::found) {
+    p.error = fmt::format("{}: {}", p.input.cloud.string(), f.reason);
+    p.error_code = ExitCode::data;
+    return;
+  }
+  if (!f.fit.warning.empty()) log_warn("{}: {}", where, f.fit.warning);
+  for (const auto& a : f.search.anomalies) log_warn("{}: roof stage: {}", where, a);
+  if (p.input.roof_type.empty()) {
+    p.input.roof_type = f.fit.model.roof_type;
+    log_info("{}: roof type {} from the cloud ({})", where, p.input.roof_type, f.fit.reason);
+  }
+  if (p.input.grade < 0 && f.search.grade >= 0) {
+    p.input.grade = f.search.grade;
+    log_info("{}: grade {} from the zou shou rows", where, p.input.grade);
+  }
+  if (p.source != DetectSource::cloud) return;
+  p.detections = cloud_detections(f);
+  p.cloud_detections = cloud_detections_json(p.detections);
 }
 
 }  // namespace
@@ -90,6 +130,7 @@ std::string run_config_hash(const RunSettings& st, const Library& lib) {
   // The CPU path is the default and was never named; another backend's scores differ within its
   // bound, so it is part of the configuration (earlier ledgers of CPU runs still resume).
   if (st.backend != BackendKind::cpu) cfg["backend"] = backend_name(st.backend);
+  if (st.detect != DetectSource::automatic) cfg["detect"] = std::string(to_string(st.detect));
   return sha256_hex(cfg.dump());
 }
 
@@ -100,8 +141,9 @@ RunPlan plan_run(const RunInputs& inputs, const RunSettings& st, const Library& 
   for (const auto& dir : inputs.buildings) {
     auto p = std::make_unique<BuildingPlan>();
     p->input = load_building(dir);
-    const bool from_photos = detection_source(p->input) != "3d";
-    if (p->input.detections && !from_photos) p->detections = read_detections(*p->input.detections);
+    p->source = resolve_detect_source(st.detect, p->input);
+    const bool from_photos = p->source == DetectSource::photos;
+    if (p->source == DetectSource::given) p->detections = read_detections(*p->input.detections);
     if (p->input.truth && st.scorer) p->scorer = st.scorer(*p->input.truth);
     p->input_hash = hash_inputs(p->input);
     const auto prev = ledger.building(p->input.id);
@@ -118,6 +160,8 @@ RunPlan plan_run(const RunInputs& inputs, const RunSettings& st, const Library& 
       p->detections = std::move(pd.detections);
       p->photos = std::move(pd.report);
     }
+    // The roof stage: the detections from the cloud, or the roof type and grade not given.
+    if (p->source == DetectSource::cloud || p->input.roof_type.empty() || p->input.grade < 0) run_roof_stage(*p, lib);
     warn_on_rule_violations(p->input, p->detections, lib);
     add_ridge_infill(*p, lib, st.ridge_infill);
     if (same) {

@@ -12,6 +12,7 @@
 #include <nlohmann/json.hpp>
 
 #include "detection/outcome.hpp"
+#include "library/error.hpp"
 #include "scheduler/building_input.hpp"
 #include "scheduler/ledger.hpp"
 #include "scheduler/run.hpp"
@@ -23,6 +24,11 @@ struct BuildingPlan {
   std::vector<Detection> detections;
   std::shared_ptr<const OutcomeScorer> scorer;  // set when the run scores truth.json (synthetic buildings)
   nlohmann::ordered_json photos;         // the photo path's report (null on the 3D path)
+  DetectSource source = DetectSource::given;  // where the detections came from
+  nlohmann::ordered_json roof;           // the roof stage's roof.json (null when it did not run)
+  nlohmann::ordered_json cloud_detections;  // its detections (null unless source is cloud)
+  std::string error;                     // the building fails with this (no roof found, …)
+  ExitCode error_code = ExitCode::ok;
   std::string input_hash;
   std::map<int, ComponentOutcome> done;  // finished in an earlier run (resume)
   std::size_t seq0 = 0;                  // first global sequence number (detections, then the end marker)

@@ -30,8 +30,8 @@ void building(const fs::path& dir, const std::string& cloud_bytes, const std::st
   fs::create_directories(dir);
   test::write_bytes(dir / "scan.ply", cloud_bytes);
   std::string toml = fmt::format("name = \"hall\"\nroof_type = \"DG\"\ngrade = {}\ncloud = \"scan.ply\"\n", grade);
-  if (!detections.empty()) {
-    test::write_bytes(dir / "detections.json", detections);
+  if (detections != "none") {  // without detections the roof stage finds them in the cloud
+    test::write_bytes(dir / "detections.json", detections.empty() ? R"({"detections": []})" : detections);
     toml += "detections = \"detections.json\"\n";
   }
   test::write_bytes(dir / "building.toml", toml);
@@ -53,6 +53,14 @@ std::vector<Row> rows() {
        [](const fs::path& t) {
          const auto pj = nlohmann::json::parse(read_file(t / "r" / "b" / "placements.json"));
          EXPECT_EQ(pj["status"], "failed");
+       }},
+      {"run: a cloud without a roof (and no detections) fails with what was found instead, exit 65",
+       [](const fs::path& t) { building(t / "b", ply(200), "none"); }, "run '{}/b' --out '{}/r'", 65, "no roof found",
+       [](const fs::path& t) {
+         const auto pj = nlohmann::json::parse(read_file(t / "r" / "b" / "placements.json"));
+         EXPECT_EQ(pj["status"], "failed");
+         EXPECT_EQ(pj["detections_from"], "cloud");
+         EXPECT_NE(pj["error"].get<std::string>().find("low clutter"), std::string::npos) << pj["error"];
        }},
       {"run: a building whose cloud is random bytes fails, exit 65",
        [](const fs::path& t) { building(t / "b", "\x01\x02garbage\xff not a cloud"); }, "run '{}/b' --out '{}/r'", 65,

@@ -114,6 +114,7 @@ void setup(CLI::App& app, int&) {
       {"--buildings-in-flight", CLI::Range(1, 64)},
       {"--components-in-flight", CLI::Range(1, 4096)},
       {"--backend", CLI::IsMember({"cpu", "opencl", "auto"})},
+      {"--detect", CLI::IsMember({"given", "photos", "cloud", "auto"})},
       {"--no-preview", CLI::Validator(), true}});
   for (auto& f : *fwd) {
     const std::string what = fmt::format("As jishou run {}, for every task", f.flag);

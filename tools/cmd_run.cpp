@@ -29,7 +29,7 @@ extern "C" void on_signal(int sig) {
 }
 
 struct RunOptions {
-  std::string input, out, library, shard, backend = "cpu";
+  std::string input, out, library, shard, backend = "cpu", detect = "auto";
   int threads = 0, buildings_in_flight = 2, components_in_flight = 0;
   std::uint64_t seed = 1;
   bool resume = false, json = false, no_preview = false, no_ridge_infill = false;
@@ -44,6 +44,7 @@ void run(const RunOptions& o, int& exit_code, const std::string& command) {
   st.scorer = truth_scorer_factory();  // synthetic buildings (truth.json) get their accuracy
   st.threads = o.threads;
   st.backend = parse_backend(o.backend);
+  st.detect = detect_source_from_string(o.detect);
   st.resume = o.resume;
   st.seed = o.seed;
   st.rule.threshold = o.threshold;
@@ -160,6 +161,10 @@ void setup(CLI::App& app, int& exit_code) {
       ->check(CLI::Range(1, 4096));
   sub->add_option("--backend", o->backend, "FPFH, matching and scoring on: cpu (oneTBB), opencl, auto")
       ->check(CLI::IsMember({"cpu", "opencl", "auto"}));
+  sub->add_option("--detect", o->detect,
+                  "Detections from: given (detections.json), photos, cloud (the roof stage), auto (photos, else given, "
+                  "else cloud)")
+      ->check(CLI::IsMember({"given", "photos", "cloud", "auto"}));
   sub->add_flag("--no-preview", o->no_preview, "Do not render preview.png");
   sub->add_flag("--no-ridge-infill", o->no_ridge_infill,
                 "Do not infer zou shou the detections miss where the ridge row rule puts one");

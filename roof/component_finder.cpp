@@ -1,0 +1,425 @@
+// Components from the cloud: ridge corridors, crest profiles, bumps, slot rules, eave searches.
+#include "roof/component_finder.hpp"
+#include "roof/robust_line.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <map>
+#include <set>
+
+#include <fmt/format.h>
+
+namespace jishou {
+namespace {
+
+constexpr double kCrestBinM = 0.02;      // crest height histogram bins (m)
+constexpr double kCrestLateralM = 0.15;  // crest points: this near the crest line in plan (m)
+constexpr double kCrestMinM = 0.08, kCrestMaxM = 1.5;  // crest heights looked for over the junction (m)
+constexpr double kCrestStretchM = 0.1;   // crest votes: one per stretch this long (m)
+constexpr double kCrestWindowM = 0.12;   // crest line: points this near the most common height (m)
+constexpr double kCrestHuberM = 0.02;    // and its Huber threshold (m)
+constexpr int kCrestRounds = 5;
+constexpr double kApexRadiusM = 0.9;     // the finial stands within this plan distance of the apex
+constexpr double kChuiClearRatio = 0.6;  // an innermost bump lower than this share of the row is no chui shou
+
+struct FramePoint {
+  Eigen::Vector3d f;    // frame coordinates
+  std::size_t index;    // cloud index
+};
+
+struct RidgeGeom {
+  std::vector<Eigen::Vector3d> pts;  // polyline (frame), extended at the ends when `reach`
+  std::vector<double> s;             // arc length at each vertex (start of the original at 0)
+};
+
+RidgeGeom ridge_geom(const RidgeLine& r, double reach) {
+  RidgeGeom g;
+  g.pts = r.points;
+  if (reach > 0 && g.pts.size() >= 2) {
+    const Eigen::Vector3d d0 = (g.pts[1] - g.pts[0]).normalized(), d1 = (g.pts.back() - g.pts[g.pts.size() - 2]).normalized();
+    g.pts.insert(g.pts.begin(), g.pts.front() - reach * d0);
+    g.pts.push_back(g.pts.back() + reach * d1);
+  }
+  double acc = reach > 0 ? -reach : 0.0;
+  for (std::size_t i = 0; i < g.pts.size(); ++i) {
+    if (i) acc += (g.pts[i] - g.pts[i - 1]).norm();
+    g.s.push_back(acc);
+  }
+  return g;
+}
+
+struct Proj {
+  double s = 0, d = std::numeric_limits<double>::infinity(), zc = 0;
+};
+
+// Plan projection onto the polyline: arc length, plan distance, crest height there.
+Proj project(const RidgeGeom& g, const Eigen::Vector3d& p) {
+  Proj best;
+  for (std::size_t i = 1; i < g.pts.size(); ++i) {
+    const Eigen::Vector2d a = g.pts[i - 1].head<2>(), b = g.pts[i].head<2>(), q = p.head<2>();
+    const Eigen::Vector2d ab = b - a;
+    const double t = std::clamp((q - a).dot(ab) / std::max(ab.squaredNorm(), 1e-12), 0.0, 1.0);
+    const double d = (a + t * ab - q).norm();
+    if (d < best.d) best = {g.s[i - 1] + t * (g.s[i] - g.s[i - 1]), d, g.pts[i - 1].z() + t * (g.pts[i].z() - g.pts[i - 1].z())};
+  }
+  return best;
+}
+
+struct CorridorPoint {
+  double s, h, d;     // along the ridge; height over the slope junction; plan distance
+  std::size_t fp;     // index into the frame points
+};
+
+struct Crest {
+  double a = 0, b = 0;  // crest height over the junction: a + b s
+  double at(double s) const { return a + b * s; }
+};
+
+// The ridge solid's top over the slope junction: the most common height of the corridor's points
+// near the crest line (its flat top is seen all along, between and beside the components).
+Crest fit_crest(const std::vector<CorridorPoint>& cp) {
+  // Votes of distinct stretches along the ridge, not of points: a densely scanned end face or
+  // one component must not outvote the crest seen along the whole ridge.
+  std::set<std::pair<int, int>> seen;  // (h bin, s bin)
+  for (const auto& c : cp)
+    if (c.d < kCrestLateralM && c.h > kCrestMinM && c.h < kCrestMaxM)
+      seen.insert({int(std::floor(c.h / kCrestBinM)), int(std::floor(c.s / kCrestStretchM))});
+  std::map<int, int> hist;  // kCrestBinM bins of h → stretches
+  for (const auto& [hb, sb] : seen) ++hist[hb];
+  Crest crest;
+  int best = 0;
+  for (const auto& [k, n] : hist) {
+    const int smooth = n + (hist.count(k - 1) ? hist.at(k - 1) : 0) + (hist.count(k + 1) ? hist.at(k + 1) : 0);
+    if (smooth > best) best = smooth, crest.a = (k + 0.5) * kCrestBinM;
+  }
+  // Then a line through the crest points near that height: the fitted slopes need not run exactly
+  // parallel to the ridge solid's top.
+  std::vector<Eigen::Vector2d> near;
+  for (const auto& c : cp)
+    if (c.d < kCrestLateralM && std::abs(c.h - crest.a) < kCrestWindowM) near.emplace_back(c.s, c.h);
+  if (near.size() < 10) return crest;
+  const RobustLine line = robust_line(near, kCrestHuberM, kCrestRounds);
+  if (line.ok) crest.a = line.a, crest.b = line.b;
+  return crest;
+}
+
+struct Bump {
+  double s_lo, s_hi, height;
+  std::vector<std::size_t> fps;
+  double mid() const { return 0.5 * (s_lo + s_hi); }
+};
+
+std::vector<Bump> bumps_over(std::vector<CorridorPoint> cp, const Crest& crest, const ComponentFinderSettings& st) {
+  std::vector<CorridorPoint> above;
+  for (const auto& c : cp)
+    if (c.h > crest.at(c.s) + st.above_crest_m) above.push_back(c);
+  std::sort(above.begin(), above.end(), [](const auto& x, const auto& y) { return x.s != y.s ? x.s < y.s : x.fp < y.fp; });
+  std::vector<Bump> out;
+  auto flush = [&](Bump& b) {
+    if (b.fps.size() >= st.min_points && b.height >= st.min_height_m) out.push_back(std::move(b));
+  };
+  Bump cur{0, 0, 0, {}};
+  for (const auto& c : above) {
+    if (!cur.fps.empty() && c.s - cur.s_hi > st.gap_m) flush(cur), cur = Bump{0, 0, 0, {}};
+    if (cur.fps.empty()) cur.s_lo = c.s;
+    cur.s_hi = c.s;
+    cur.height = std::max(cur.height, c.h - crest.at(c.s));
+    cur.fps.push_back(c.fp);
+  }
+  if (!cur.fps.empty()) flush(cur);
+  return out;
+}
+
+double clarity(std::size_t points, const ComponentFinderSettings& st) {
+  return std::min(1.0, double(points) / double(4 * st.min_points));
+}
+
+struct Finder {
+  const RoofModel& m;
+  const ComponentFinderSettings& st;
+  std::vector<FramePoint> pts;
+  std::vector<bool> claimed;
+  ComponentSearch out;
+
+  FoundComponent make(Category c, Beast b, const char* pinyin, std::string slot, const std::vector<std::size_t>& fps,
+                      double height, double conf) {
+    FoundComponent fc;
+    fc.category = c;
+    fc.beast = b;
+    fc.label = slot_label(c, b, pinyin);
+    fc.slot = std::move(slot);
+    fc.points = fps.size();
+    fc.height_m = height;
+    fc.confidence = std::clamp(conf, 0.0, 1.0);
+    Eigen::Vector3d lo = Eigen::Vector3d::Constant(1e300), hi = -lo;
+    for (std::size_t k : fps) {
+      const Eigen::Vector3d w = m.to_survey(pts[k].f);
+      lo = lo.cwiseMin(w);
+      hi = hi.cwiseMax(w);
+      claimed[k] = true;
+    }
+    fc.lo = lo;
+    fc.hi = hi;
+    return fc;
+  }
+};
+
+std::string sign_name(double x) { return x < 0 ? "−" : "+"; }
+
+// Row rule on one beast ridge: bumps from the outer end, the innermost the chui shou, the rest
+// the immortal and the zou shou in order on an even pitch (a long gap leaves slots empty).
+void assign_row(Finder& F, int ri, const RidgeLine& r, const std::vector<Bump>& bumps, double crest_h) {
+  RidgeRow row;
+  row.ridge = ri;
+  row.kind = r.kind;
+  row.crest_height_m = crest_h;
+  row.bumps = int(bumps.size());
+  std::vector<Bump> b = bumps;
+  const std::string name = fmt::format("{} ridge {}", to_string(r.kind), ri);
+  if (b.empty()) {
+    F.out.rows.push_back(row);
+    return;
+  }
+  // The chui shou: the innermost bump standing as high as the row's lower half.
+  std::vector<double> hs;
+  for (const auto& x : b) hs.push_back(x.height);
+  std::sort(hs.begin(), hs.end());
+  const double median_h = hs[hs.size() / 2];
+  while (b.size() > 1 && b.back().height < kChuiClearRatio * median_h) {
+    row.anomalies.push_back(fmt::format("{}: a low bump at {:.2f} m behind the row is no chui shou", name, b.back().mid()));
+    b.pop_back();
+  }
+  const Bump chui = b.back();
+  b.pop_back();
+  F.out.components.push_back(F.make(Category::chui_shou, Beast::none, "", name + " chui shou", chui.fps, chui.height,
+                                    0.55 + 0.4 * clarity(chui.fps.size(), F.st)));
+  F.out.components.back().ridge = ri;
+  // Extra bumps: much lower than the row's median.
+  std::vector<Bump> row_b;
+  std::vector<double> rh;
+  for (const auto& x : b) rh.push_back(x.height);
+  std::sort(rh.begin(), rh.end());
+  for (const auto& x : b) {
+    if (!rh.empty() && x.height < F.st.extra_height_ratio * rh[rh.size() / 2]) {
+      row.anomalies.push_back(fmt::format("{}: a low extra bump at {:.2f} m is no slot of the row", name, x.mid()));
+      continue;
+    }
+    row_b.push_back(x);
+  }
+  if (row_b.empty()) {
+    row.anomalies.push_back(fmt::format("{}: a chui shou but no row in front of it", name));
+    F.out.rows.push_back(row);
+    return;
+  }
+  // Slots on the pitch: gaps between consecutive bumps; a long one leaves slots empty.
+  std::vector<double> pitches;
+  for (std::size_t i = 1; i < row_b.size(); ++i) pitches.push_back(row_b[i].mid() - row_b[i - 1].mid());
+  std::vector<double> sp = pitches;
+  std::sort(sp.begin(), sp.end());
+  const double pitch = sp.empty() ? 0.0 : sp[(sp.size() - 1) / 2];  // lower median: a row of three with one gap
+  int slot = 0;
+  for (std::size_t i = 0; i < row_b.size(); ++i) {
+    if (i > 0) {
+      const double gap = pitches[i - 1];
+      const int steps = pitch > 0 && gap > F.st.missing_gap_ratio * pitch ? int(std::lround(gap / pitch)) : 1;
+      for (int e = 1; e < steps; ++e) row.empty_slots.push_back(slot + e);
+      slot += steps;
+    }
+    if (slot >= int(ridge_row_order().size())) {
+      row.anomalies.push_back(fmt::format("{}: more bumps than the row has beasts", name));
+      break;
+    }
+    const Beast beast = ridge_row_order()[std::size_t(slot)].beast;
+    FoundComponent fc = F.make(Category::zou_shou, beast, "", fmt::format("{} slot {}", name, slot), row_b[i].fps,
+                               row_b[i].height, 0.55 + 0.4 * clarity(row_b[i].fps.size(), F.st));
+    fc.ridge = ri;
+    fc.slot_index = slot;
+    F.out.components.push_back(std::move(fc));
+  }
+  if (!row.empty_slots.empty())
+    row.anomalies.push_back(fmt::format("{}: {} empty slot(s) in the row", name, row.empty_slots.size()));
+  row.slots = slot + 1;
+  row.grade = slot;
+  F.out.rows.push_back(row);
+}
+
+void search_ridges(Finder& F) {
+  const std::vector<RidgeLine> ridges = ridge_lines(F.m);
+  std::vector<RidgeGeom> geoms;
+  for (const auto& r : ridges) geoms.push_back(ridge_geom(r, r.kind == RidgeKind::main ? F.st.end_reach_m : 0.0));
+  std::vector<std::vector<CorridorPoint>> corridor(ridges.size());
+  for (std::size_t k = 0; k < F.pts.size(); ++k) {
+    int best = -1;
+    Proj bp;
+    for (std::size_t ri = 0; ri < geoms.size(); ++ri) {
+      const Proj p = project(geoms[ri], F.pts[k].f);
+      if (p.d < bp.d) bp = p, best = int(ri);
+    }
+    if (best < 0 || bp.d >= F.st.corridor_m || F.claimed[k]) continue;
+    const RidgeLine& r = ridges[std::size_t(best)];
+    const double h = F.pts[k].f.z() - bp.zc;
+    // Where a ridge joins a taller one (its inner end) the solids merge: no component there.
+    if (r.kind != RidgeKind::main && bp.s > r.length() - F.st.junction_clear_m) continue;
+    if (h > (r.kind == RidgeKind::main ? F.st.max_main_height_m : F.st.max_height_m)) continue;
+    corridor[std::size_t(best)].push_back({bp.s, h, bp.d, k});
+  }
+  std::vector<Crest> crests;
+  for (const auto& c : corridor) crests.push_back(fit_crest(c));
+  if (F.m.form == RoofForm::pyramid) {  // the finial over the apex, before the hips' upper ends
+    double crest_h = 0;
+    for (std::size_t ri = 0; ri < ridges.size(); ++ri) crest_h = std::max(crest_h, crests[ri].a);
+    const double apex_z = F.m.eave_z + F.m.rise + crest_h + F.st.above_crest_m;
+    std::vector<std::size_t> fps;
+    for (std::size_t k = 0; k < F.pts.size(); ++k)
+      if (F.pts[k].f.head<2>().norm() < kApexRadiusM && F.pts[k].f.z() > apex_z) fps.push_back(k);
+    if (fps.size() >= F.st.min_points)
+      F.out.components.push_back(F.make(Category::other, Beast::none, "baoding", "apex", fps, 0, 0.55 + 0.4 * clarity(fps.size(), F.st)));
+  }
+  for (std::size_t ri = 0; ri < ridges.size(); ++ri) {
+    std::vector<CorridorPoint> free;
+    for (const auto& c : corridor[ri])
+      if (!F.claimed[c.fp]) free.push_back(c);
+    const std::vector<Bump> bumps = bumps_over(free, crests[ri], F.st);
+    const RidgeLine& r = ridges[ri];
+    if (r.kind == RidgeKind::main) {
+      // Wen shou: the outermost bump at each end, within a quarter of the ridge.
+      const double L = r.length();
+      for (int end = 0; end < 2; ++end) {
+        const Bump* pick = nullptr;
+        for (const auto& b : bumps) {
+          const bool near = end == 0 ? b.mid() < 0.25 * L : b.mid() > 0.75 * L;
+          if (near && (!pick || (end == 0 ? b.mid() < pick->mid() : b.mid() > pick->mid()))) pick = &b;
+        }
+        if (!pick) {
+          F.out.anomalies.push_back(fmt::format("main ridge: no wen shou at the {}u end", end == 0 ? "−" : "+"));
+          continue;
+        }
+        FoundComponent fc = F.make(Category::wen_shou, Beast::none, "", fmt::format("main ridge {}u end", end == 0 ? "−" : "+"),
+                                   pick->fps, pick->height, 0.55 + 0.4 * clarity(pick->fps.size(), F.st));
+        fc.ridge = int(ri);
+        F.out.components.push_back(std::move(fc));
+      }
+    } else if (r.carries_row) {
+      assign_row(F, int(ri), r, bumps, crests[ri].a);
+    } else if (!bumps.empty()) {  // gable ridge of a gable-and-hip: the chui shou at its foot
+      FoundComponent fc = F.make(Category::chui_shou, Beast::none, "", fmt::format("gable ridge {} chui shou", ri),
+                                 bumps.front().fps, bumps.front().height, 0.55 + 0.4 * clarity(bumps.front().fps.size(), F.st));
+      fc.ridge = int(ri);
+      F.out.components.push_back(std::move(fc));
+    }
+  }
+}
+
+// Off-roof points: below the eave or with no roof over them.
+bool off_roof(const Finder& F, const Eigen::Vector3d& f) {
+  const double h = F.m.height(f.x(), f.y());
+  return !std::isfinite(h) || std::abs(f.z() - h) > F.st.off_roof_m;
+}
+
+void search_corners(Finder& F) {
+  for (const EaveCorner& c : eave_corners(F.m)) {
+    const Eigen::Vector2d out = c.outward.head<2>(), side(-out.y(), out.x());
+    std::vector<std::size_t> fps;
+    for (std::size_t k = 0; k < F.pts.size(); ++k) {
+      const Eigen::Vector3d& f = F.pts[k].f;
+      const Eigen::Vector2d d = f.head<2>() - c.p.head<2>();
+      const double t = d.dot(out), l = d.dot(side);
+      if (F.claimed[k] || t < 0.02 || t > F.st.corner_reach_m || std::abs(l) > 0.5) continue;
+      if (f.z() > c.p.z() + 0.05 || f.z() < c.p.z() - 1.6 || !off_roof(F, f)) continue;
+      fps.push_back(k);
+    }
+    if (fps.size() < F.st.min_points) {
+      F.out.anomalies.push_back(fmt::format("{}eave corner ({}u {}v): no tao shou", c.lower ? "lower " : "", sign_name(c.p.x()),
+                                            sign_name(c.p.y())));
+      continue;
+    }
+    F.out.components.push_back(F.make(Category::tao_shou, Beast::none, "",
+                                      fmt::format("{}eave corner {}u {}v", c.lower ? "lower " : "", sign_name(c.p.x()), sign_name(c.p.y())),
+                                      fps, 0, 0.55 + 0.4 * clarity(fps.size(), F.st)));
+  }
+}
+
+void search_eaves(Finder& F) {
+  int side_index = 0;
+  for (const EaveSide& e : eave_sides(F.m)) {
+    const Eigen::Vector2d a = e.a.head<2>(), along = (e.b - e.a).head<2>().normalized(), out = e.outward.head<2>();
+    const double len = (e.b - e.a).head<2>().norm();
+    std::vector<std::pair<double, std::size_t>> cand;
+    std::map<std::size_t, double> reach;  // outward distance of each candidate point
+    for (std::size_t k = 0; k < F.pts.size(); ++k) {
+      const Eigen::Vector3d& f = F.pts[k].f;
+      const Eigen::Vector2d d = f.head<2>() - a;
+      const double t = d.dot(along), w = d.dot(out);
+      if (F.claimed[k] || w < 0.02 || w > F.st.eave_reach_m || t < F.st.corner_clear_m || t > len - F.st.corner_clear_m) continue;
+      if (f.z() > e.a.z() + 0.05 || f.z() < e.a.z() - 0.6 || !off_roof(F, f)) continue;
+      cand.push_back({t, k});
+      reach[k] = w;
+    }
+    std::sort(cand.begin(), cand.end());
+    std::vector<std::size_t> cur;
+    double last = -1e300;
+    int found = 0;
+    auto flush = [&] {
+      double out_most = 0;  // a tile end projects past the eave; slivers of the eave edge do not
+      for (std::size_t k : cur) out_most = std::max(out_most, reach[k]);
+      if (cur.size() >= F.st.min_points && out_most >= F.st.tile_end_reach_m)
+        F.out.components.push_back(F.make(Category::other, Beast::none, "goutou",
+                                          fmt::format("{}eave side {} tile end {}", e.lower ? "lower " : "", side_index, found++), cur, 0,
+                                          0.55 + 0.4 * clarity(cur.size(), F.st)));
+      cur.clear();
+    };
+    for (const auto& [t, k] : cand) {
+      if (!cur.empty() && t - last > 2 * F.st.gap_m) flush();
+      cur.push_back(k);
+      last = t;
+    }
+    flush();
+    ++side_index;
+  }
+}
+
+void grade_from_rows(ComponentSearch& out) {
+  std::map<int, int> votes;  // upper rows only: the lower eave's rows are kept apart
+  std::vector<std::string> listed;
+  for (const auto& r : out.rows) {
+    if (r.grade < 0 || r.kind == RidgeKind::lower_corner) continue;
+    ++votes[r.grade];
+    listed.push_back(fmt::format("ridge {}: {}", r.ridge, r.grade));
+    for (const auto& a : r.anomalies) out.anomalies.push_back(a);
+  }
+  if (votes.empty()) return;
+  int best = -1, count = 0;
+  for (const auto& [g, n] : votes)
+    if (n > count) best = g, count = n;
+  out.grade = best;
+  if (votes.size() > 1) out.anomalies.push_back(fmt::format("the rows disagree on the grade ({}); {} taken", fmt::join(listed, ", "), best));
+  if (best > 10) out.anomalies.push_back(fmt::format("grade {} is more than the row has beasts", best));
+  else if (best % 2 == 0 && best != 10) out.anomalies.push_back(fmt::format("grade {} is even (the rule wants an odd count)", best));
+}
+
+}  // namespace
+
+std::string slot_label(Category c, Beast b, const char* other_pinyin) {
+  if (c == Category::other) return other_pinyin;
+  for (const auto& dc : detector_classes())
+    if (dc.category == c && dc.beast == b) return dc.label;
+  return "";
+}
+
+ComponentSearch find_components(const Cloud& cloud, const RoofModel& m, const ComponentFinderSettings& st) {
+  Finder F{m, st, {}, {}, {}};
+  const double X = std::max(m.half_length, m.lower_half_length) + 2.0, Y = std::max(m.half_depth, m.lower_half_depth) + 2.0;
+  for (std::size_t i = 0; i < cloud.size(); ++i) {
+    const Eigen::Vector3d f = m.to_frame(cloud.point(i));
+    if (std::abs(f.x()) <= X && std::abs(f.y()) <= Y) F.pts.push_back({f, i});
+  }
+  F.claimed.assign(F.pts.size(), false);
+  search_corners(F);  // first: an upper corner's tao shou hangs over the lower skirt's corner ridge
+  search_ridges(F);
+  search_eaves(F);
+  grade_from_rows(F.out);
+  return std::move(F.out);
+}
+
+}  // namespace jishou

@@ -1,0 +1,389 @@
+// The roof fit: top surface grid, footprint, the Huber-weighted LM fit per form, model selection.
+#include "roof/roof_fit.hpp"
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <limits>
+#include <numeric>
+
+#include <fmt/format.h>
+#include <unsupported/Eigen/NonLinearOptimization>
+#include <unsupported/Eigen/NumericalDiff>
+
+#include "roof/footprint.hpp"
+#include "roof/top_surface.hpp"
+
+namespace jishou {
+
+std::string_view to_string(RoofFitStatus s) { return s == RoofFitStatus::found ? "found" : "no_roof"; }
+
+namespace {
+
+constexpr double kHalfLnN = 0.5;          // BIC weight of one parameter: ½ ln(points)
+constexpr int kIrlsRounds = 4;            // reweighting rounds of the surface fit
+constexpr double kCauchyScale = 2.0;      // Cauchy weights' scale, in Huber thresholds
+constexpr double kHangBandM = 0.3;        // skirt points this near the upper eave may be what hangs from it (m)
+constexpr int kMaxEvaluations = 300;      // LM function evaluations per round
+constexpr double kMinRise = 0.3, kMaxRise = 40.0;
+constexpr double kMinConcavity = -0.5, kMaxConcavity = 0.95;
+constexpr double kMinEndRun = 0.3;        // end faces' run, fraction of the half depth
+constexpr double kMinGableRun = 0.05;     // gable-and-hip skirt run, fraction of the half depth
+constexpr double kMaxUpturnM = 0.8;       // corner upturn: a few tenths of a metre on real roofs
+constexpr double kTruncateM = 0.15;
+constexpr int kRunGridSteps = 40;        // grid of the crease runs (end faces, gable foot)       // model selection: residuals count at most this much (m)
+
+enum class Param { eave_z, rise, concavity, upturn, end_run, gable_run, lower_eave_z, lower_slope, lower_curve };
+
+// One candidate: the form, the parameters it frees, and the model they write into.
+struct Candidate {
+  RoofModel model;
+  std::vector<Param> params;
+};
+
+double get(const RoofModel& m, Param p) {
+  switch (p) {
+    case Param::eave_z: return m.eave_z;
+    case Param::rise: return m.rise;
+    case Param::concavity: return m.concavity;
+    case Param::upturn: return m.upturn;
+    case Param::end_run: return m.end_run;
+    case Param::gable_run: return m.gable_run;
+    case Param::lower_eave_z: return m.lower_eave_z;
+    case Param::lower_slope: return m.lower_slope;
+    case Param::lower_curve: return m.lower_curve;
+  }
+  return 0;
+}
+
+// Writes x into the model, clamped to the parameters' physical ranges.
+void put(RoofModel& m, Param p, double x) {
+  const double Y = m.half_depth, X = m.half_length;
+  switch (p) {
+    case Param::eave_z: m.eave_z = x; break;
+    case Param::rise: m.rise = std::clamp(x, kMinRise, kMaxRise); break;
+    case Param::concavity: m.concavity = std::clamp(x, kMinConcavity, kMaxConcavity); break;
+    case Param::upturn: m.upturn = std::clamp(x, 0.0, kMaxUpturnM); break;
+    case Param::end_run: m.end_run = std::clamp(x, kMinEndRun * Y, std::max(kMinEndRun * Y, X)); break;
+    case Param::gable_run: m.gable_run = std::clamp(x, kMinGableRun * Y, std::max(kMinGableRun * Y, 0.98 * std::min(m.end_run, X))); break;
+    case Param::lower_eave_z: m.lower_eave_z = x; break;
+    case Param::lower_slope: m.lower_slope = std::clamp(x, 0.0, 3.0); break;
+    case Param::lower_curve: m.lower_curve = std::clamp(x, -1.0, 1.0); break;
+  }
+}
+
+struct SurfaceFunctor {
+  using Scalar = double;
+  enum { InputsAtCompileTime = Eigen::Dynamic, ValuesAtCompileTime = Eigen::Dynamic };
+  using InputType = Eigen::VectorXd;
+  using ValueType = Eigen::VectorXd;
+  using JacobianType = Eigen::MatrixXd;
+  const std::vector<Eigen::Vector3d>* uvz;
+  const std::vector<double>* weight;
+  Candidate* cand;
+  int inputs() const { return int(cand->params.size()); }
+  int values() const { return int(uvz->size()); }
+  int operator()(const Eigen::VectorXd& x, Eigen::VectorXd& f) const {
+    RoofModel m = cand->model;
+    for (std::size_t k = 0; k < cand->params.size(); ++k) put(m, cand->params[k], x(Eigen::Index(k)));
+    for (std::size_t i = 0; i < uvz->size(); ++i) {
+      const Eigen::Vector3d& p = (*uvz)[i];
+      const double h = m.height(p.x(), p.y());
+      f(Eigen::Index(i)) = (*weight)[i] * (std::isfinite(h) ? p.z() - h : 0.0);
+    }
+    return 0;
+  }
+};
+
+double huber_cost(double r, double k) {
+  const double a = std::abs(r) / k;
+  return a <= 1 ? 0.5 * a * a : a - 0.5;
+}
+
+// Huber-IRLS Levenberg–Marquardt over the candidate's free parameters on the frame sample.
+void fit_surface(Candidate& c, const std::vector<Eigen::Vector3d>& uvz, double huber) {
+  std::vector<double> w(uvz.size(), 1.0);
+  // Huber weights from the start model, then Cauchy weights: components standing metres off
+  // the slopes must not pull them (Huber keeps a linear pull).
+  auto reweight = [&](bool cauchy) {
+    for (std::size_t i = 0; i < uvz.size(); ++i) {
+      const double r = std::abs(uvz[i].z() - c.model.height(uvz[i].x(), uvz[i].y()));
+      if (!std::isfinite(r)) w[i] = 0;
+      else if (cauchy) w[i] = 1.0 / std::sqrt(1.0 + (r / (kCauchyScale * huber)) * (r / (kCauchyScale * huber)));
+      else w[i] = r > huber ? std::sqrt(huber / r) : 1.0;
+    }
+  };
+  reweight(false);
+  Eigen::VectorXd x(Eigen::Index(c.params.size()));
+  for (std::size_t k = 0; k < c.params.size(); ++k) x(Eigen::Index(k)) = get(c.model, c.params[k]);
+  for (int round = 0; round < kIrlsRounds; ++round) {
+    SurfaceFunctor fun{&uvz, &w, &c};
+    Eigen::NumericalDiff<SurfaceFunctor> nd(fun);
+    Eigen::LevenbergMarquardt<Eigen::NumericalDiff<SurfaceFunctor>, double> lm(nd);
+    lm.parameters.maxfev = kMaxEvaluations;
+    lm.minimize(x);
+    for (std::size_t k = 0; k < c.params.size(); ++k) put(c.model, c.params[k], x(Eigen::Index(k)));
+    for (std::size_t k = 0; k < c.params.size(); ++k) x(Eigen::Index(k)) = get(c.model, c.params[k]);
+    reweight(true);
+  }
+}
+
+// The runs where faces meet (end faces, gable foot) move the crease lines: the cost is piecewise
+// in them and LM's numeric derivative sees little, so each is first set by a grid search.
+void refine_runs(Candidate& c, const std::vector<Eigen::Vector3d>& uvz, double huber) {
+  const double Y = c.model.half_depth, X = c.model.half_length;
+  for (Param p : {Param::end_run, Param::gable_run}) {
+    if (std::find(c.params.begin(), c.params.end(), p) == c.params.end()) continue;
+    const double lo = p == Param::end_run ? 0.5 * Y : 0.1 * Y;
+    const double hi = p == Param::end_run ? std::min(X, 1.6 * Y) : 0.95 * std::min(c.model.end_run, X);
+    double best = std::numeric_limits<double>::infinity(), best_x = get(c.model, p);
+    for (int k = 0; k <= kRunGridSteps; ++k) {
+      RoofModel m = c.model;
+      const double x = lo + (hi - lo) * k / kRunGridSteps;
+      put(m, p, x);
+      double cost = 0;
+      for (const auto& q : uvz) {
+        const double h = m.height(q.x(), q.y());
+        cost += huber_cost(std::isfinite(h) ? std::clamp(q.z() - h, -kTruncateM, kTruncateM) : kTruncateM, huber);
+      }
+      if (cost < best) best = cost, best_x = x;
+    }
+    put(c.model, p, best_x);
+  }
+}
+
+struct Score {
+  double criterion = 0, rms = 0;
+};
+Score score(const RoofModel& m, const std::vector<Eigen::Vector3d>& uvz, std::size_t params, const RoofFitSettings& st) {
+  double cost = 0, ss = 0;
+  std::size_t n = 0;
+  for (const auto& p : uvz) {
+    const double h = m.height(p.x(), p.y());
+    const double r = std::isfinite(h) ? p.z() - h : 1.0;
+    cost += huber_cost(std::clamp(r, -kTruncateM, kTruncateM), st.huber_m);
+    if (std::abs(r) < st.inlier_m) ss += r * r, ++n;
+  }
+  return {cost + kHalfLnN * double(params) * std::log(double(std::max<std::size_t>(uvz.size(), 2))),
+          n ? std::sqrt(ss / double(n)) : 1.0};
+}
+
+// Initial heights from the top points: eave from the band inside the eave edge, rise to the top.
+void initial_heights(RoofModel& m, const std::vector<Eigen::Vector3d>& uvz) {
+  std::vector<double> eave, upper, lower;
+  for (const auto& p : uvz) {
+    const double a = std::abs(p.x()), b = std::abs(p.y());
+    if (a <= m.half_length && b <= m.half_depth) {
+      upper.push_back(p.z());
+      if (std::min(m.half_length - a, m.half_depth - b) < 0.5) eave.push_back(p.z());
+    } else if (std::min(m.lower_half_length - a, m.lower_half_depth - b) < 0.5) {
+      lower.push_back(p.z());
+    }
+  }
+  auto quantile = [](std::vector<double> v, double q) {
+    if (v.empty()) return 0.0;
+    const auto k = std::size_t(q * double(v.size() - 1));
+    std::nth_element(v.begin(), v.begin() + std::ptrdiff_t(k), v.end());
+    return v[k];
+  };
+  m.eave_z = quantile(eave, 0.5);
+  m.rise = std::max(kMinRise, quantile(upper, 0.97) - m.eave_z - 0.3);
+  m.concavity = 0.1;
+  if (m.double_eave) {
+    m.lower_eave_z = quantile(lower, 0.5);
+    m.lower_slope = 0.45;
+  }
+}
+
+std::vector<Candidate> candidates_for(const RoofModel& base, bool double_possible) {
+  std::vector<Candidate> out;
+  const double Y = base.half_depth;
+  for (bool dbl : {false, true}) {
+    if (dbl && !double_possible) continue;
+    for (RoofForm f : {RoofForm::gable, RoofForm::hip, RoofForm::gable_hip, RoofForm::pyramid}) {
+      if (dbl && f == RoofForm::gable) continue;  // no double-eave gable types
+      std::vector<std::pair<double, double>> starts = {{Y, 0.5 * Y}};  // (end run, gable run)
+      if (f == RoofForm::hip) starts = {{0.8 * Y, 0}, {Y, 0}, {1.25 * Y, 0}};
+      if (f == RoofForm::gable_hip) starts = {{Y, 0.3 * Y}, {Y, 0.5 * Y}, {Y, 0.7 * Y}};
+      for (const auto& [er, gr] : starts) {
+        Candidate c{base, {Param::eave_z, Param::rise, Param::concavity}};
+        c.model.form = f;
+        c.model.double_eave = dbl;
+        c.model.roof_type = roof_type_of(f, dbl);
+        c.model.end_run = er;
+        c.model.gable_run = gr;
+        if (f != RoofForm::gable) c.params.push_back(Param::upturn);
+        if (f == RoofForm::hip || f == RoofForm::gable_hip) c.params.push_back(Param::end_run);
+        if (f == RoofForm::gable_hip) c.params.push_back(Param::gable_run);
+        if (dbl) c.params.insert(c.params.end(), {Param::lower_eave_z, Param::lower_slope});  // the skirt is narrow: straight
+        out.push_back(std::move(c));
+      }
+    }
+  }
+  return out;
+}
+
+// SO (roof overhangs its gable walls) or SF: where the gable walls stand under the roof ends.
+std::string gable_subtype(const RoofModel& m, const std::vector<Eigen::Vector3d>& all_uvz, const RoofFitSettings& st,
+                          std::string& note) {
+  std::vector<double> wall;
+  for (const auto& p : all_uvz) {
+    const double a = std::abs(p.x());
+    if (a < m.half_length - 2.0 || a > m.half_length + 0.2 || std::abs(p.y()) > 0.6 * m.half_depth) continue;
+    const double h = m.height(std::min(a, m.half_length - 1e-6), p.y());
+    if (p.z() > m.eave_z && p.z() < h - 0.3) wall.push_back(a);
+  }
+  if (wall.size() < 20) {
+    note = "gable walls not seen: SO assumed (SO, SF and SG differ there)";
+    return "SO";
+  }
+  std::sort(wall.begin(), wall.end());
+  const double xw = wall[std::size_t(0.95 * double(wall.size() - 1))];
+  const double overhang = m.half_length - xw;
+  note = fmt::format("roof overhangs its gable walls by {:.2f} m", overhang);
+  return overhang > st.so_overhang_m ? "SO" : "SF";
+}
+
+// Plan distance from (u, v) to the nearest ridge polyline.
+double ridge_distance(const std::vector<RidgeLine>& ridges, double u, double v) {
+  double best = std::numeric_limits<double>::infinity();
+  const Eigen::Vector2d q(u, v);
+  for (const RidgeLine& r : ridges)
+    for (std::size_t i = 1; i < r.points.size(); ++i) {
+      const Eigen::Vector2d a = r.points[i - 1].head<2>(), b = r.points[i].head<2>();
+      const Eigen::Vector2d d = b - a;
+      const double t = std::clamp((q - a).dot(d) / std::max(d.squaredNorm(), 1e-12), 0.0, 1.0);
+      best = std::min(best, (a + t * d - q).norm());
+    }
+  return best;
+}
+
+std::vector<Eigen::Vector3d> slope_points(const RoofModel& m, const std::vector<Eigen::Vector3d>& uvz, double clear) {
+  const auto ridges = ridge_lines(m);
+  std::vector<Eigen::Vector3d> out;
+  for (const auto& p : uvz) {
+    const double out_u = std::abs(p.x()) - m.half_length, out_v = std::abs(p.y()) - m.half_depth;
+    const bool hang = m.double_eave && std::max(out_u, out_v) > 0 && std::max(out_u, out_v) < kHangBandM;
+    if (!hang && ridge_distance(ridges, p.x(), p.y()) >= clear) out.push_back(p);
+  }
+  return out.size() >= 20 ? out : uvz;
+}
+
+void slope_rms(RoofFit& fit, const std::vector<Eigen::Vector3d>& uvz, const RoofFitSettings& st) {
+  const auto ridges = ridge_lines(fit.model);
+  std::vector<double> ss(8, 0.0);
+  fit.face_points.assign(8, 0);
+  std::size_t total = 0, in = 0;
+  double all = 0;
+  for (const auto& p : uvz) {
+    int face = -1;
+    const double h = fit.model.height(p.x(), p.y(), &face);
+    if (!std::isfinite(h) || ridge_distance(ridges, p.x(), p.y()) < st.ridge_clear_m) continue;
+    ++total;
+    const double r = p.z() - h;
+    if (std::abs(r) >= st.inlier_m) continue;
+    ++in;
+    all += r * r;
+    ss[std::size_t(face)] += r * r;
+    ++fit.face_points[std::size_t(face)];
+  }
+  fit.face_rms_m.assign(8, std::numeric_limits<double>::quiet_NaN());
+  for (std::size_t f = 0; f < 8; ++f)
+    if (fit.face_points[f]) fit.face_rms_m[f] = std::sqrt(ss[f] / double(fit.face_points[f]));
+  fit.rms_m = in ? std::sqrt(all / double(in)) : 0.0;
+  fit.inlier_fraction = total ? double(in) / double(total) : 0.0;
+}
+
+}  // namespace
+
+RoofFit fit_roof(const Cloud& cloud, const RoofFitSettings& st) {
+  RoofFit fit;
+  const TopSurface top = top_surface(cloud, st.cell_m, st.top_layer_m);
+  fit.ground_z = top.origin.z() + top.ground_z;
+  const RoofRegion region = roof_region(top, st.min_roof_height_m, st.min_roof_area_m2);
+  if (!region.found) {
+    fit.reason = "no roof found: " + region.reason;
+    return fit;
+  }
+  const Footprint fp = footprint(top, region, st.min_step_m);
+  RoofModel base;
+  base.origin = top.origin + Eigen::Vector3d(fp.centre.x(), fp.centre.y(), 0);
+  base.axis = fp.axis;
+  base.half_length = fp.upper_half.x();
+  base.half_depth = fp.upper_half.y();
+  base.lower_half_length = fp.outer_half.x();
+  base.lower_half_depth = fp.outer_half.y();
+  // Top points in the frame, inside the outer eave rectangle; every k-th for the fit.
+  std::vector<Eigen::Vector3d> uvz, sample;
+  for (const auto& p : region.top_points) {
+    const Eigen::Vector3d f = base.to_frame(top.origin + p);
+    if (std::abs(f.x()) <= fp.outer_half.x() && std::abs(f.y()) <= fp.outer_half.y()) uvz.push_back(f);
+  }
+  fit.top_points = uvz.size();
+  const std::size_t stride = std::max<std::size_t>(1, (uvz.size() + st.max_fit_points - 1) / std::max<std::size_t>(st.max_fit_points, 1));
+  for (std::size_t i = 0; i < uvz.size(); i += stride) sample.push_back(uvz[i]);
+  std::vector<Candidate> cands = candidates_for(base, fp.double_eave);
+  std::vector<std::pair<Score, std::size_t>> scored;
+  for (std::size_t i = 0; i < cands.size(); ++i) {
+    initial_heights(cands[i].model, sample);
+    fit_surface(cands[i], sample, st.huber_m);
+    // The slopes alone: the ridge solids and what stands on them are not the surface.
+    cands[i].model.upturn = 0;  // the corner beasts lift it in the first pass
+    const std::vector<Eigen::Vector3d> slopes = slope_points(cands[i].model, sample, st.ridge_clear_m);
+    refine_runs(cands[i], slopes, st.huber_m);
+    fit_surface(cands[i], slope_points(cands[i].model, sample, st.ridge_clear_m), st.huber_m);
+    scored.push_back({score(cands[i].model, sample, cands[i].params.size(), st), i});
+  }
+  std::sort(scored.begin(), scored.end(), [](const auto& a, const auto& b) {
+    return a.first.criterion != b.first.criterion ? a.first.criterion < b.first.criterion : a.second < b.second;
+  });
+  for (const auto& [s, i] : scored) {
+    const bool seen = std::any_of(fit.types.begin(), fit.types.end(), [&](const RoofTypeFit& t) { return t.roof_type == cands[i].model.roof_type; });
+    if (!seen) fit.types.push_back({cands[i].model.roof_type, s.criterion, s.rms, int(cands[i].params.size())});
+  }
+  std::size_t chosen = scored.front().second;
+  if (!st.roof_type.empty()) {
+    const RoofForm want = form_of_roof_type(st.roof_type);
+    const bool dbl = is_double_eave(st.roof_type);
+    const auto it = std::find_if(scored.begin(), scored.end(), [&](const auto& s) {
+      return cands[s.second].model.form == want && cands[s.second].model.double_eave == dbl;
+    });
+    if (it == scored.end()) {  // a double eave given but no upper eave step in the cloud
+      const auto single = std::find_if(scored.begin(), scored.end(), [&](const auto& s) { return cands[s.second].model.form == want; });
+      fit.warning = fmt::format("roof_type {} is given but the cloud shows no upper eave over a lower skirt; fitted as a "
+                                "single eave (RMS {:.3f} m)", st.roof_type, single->first.rms);
+      chosen = single->second;
+    } else if (it != scored.begin()) {
+      fit.warning = fmt::format("roof_type {} is given but the cloud fits {} better (RMS {:.3f} m against {:.3f} m); {} is used",
+                                st.roof_type, cands[scored.front().second].model.roof_type, scored.front().first.rms,
+                                it->first.rms, st.roof_type);
+      chosen = it->second;
+    } else {
+      chosen = it->second;
+    }
+  }
+  fit.model = cands[chosen].model;
+  std::string note;
+  if (fit.model.form == RoofForm::gable)
+  {
+    std::vector<Eigen::Vector3d> all;  // every point, not only the top: the walls stand under the roof
+    all.reserve(top.points.size());
+    for (const auto& q : top.points) all.push_back(fit.model.to_frame(top.origin + q));
+    fit.model.roof_type = st.roof_type.empty() ? gable_subtype(fit.model, all, st, note) : st.roof_type;
+  }
+  else if (!st.roof_type.empty())
+    fit.model.roof_type = st.roof_type;
+  slope_rms(fit, uvz, st);
+  if (fit.model.rise < 2 * kMinRise || fit.inlier_fraction < 0.5) {
+    fit.reason = fmt::format("no roof found: the top surface ({:.0f} m² at {:.1f} m over the ground) is not a sloped roof "
+                             "(rise {:.2f} m, {:.0f} % of its points within {:.2f} m of the best roof)",
+                             region.area_m2, region.height_m, fit.model.rise, 100 * fit.inlier_fraction, st.inlier_m);
+    return fit;
+  }
+  fit.status = RoofFitStatus::found;
+  fit.reason = fmt::format("{} ({}{}){}", fit.model.roof_type, to_string(fit.model.form), fit.model.double_eave ? ", double eave" : "",
+                           note.empty() ? "" : "; " + note);
+  return fit;
+}
+
+}  // namespace jishou

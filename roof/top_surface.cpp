@@ -1,0 +1,121 @@
+// Top surface grid and the roof region.
+#include "roof/top_surface.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <deque>
+#include <limits>
+
+#include <fmt/format.h>
+
+namespace jishou {
+
+int TopSurface::cell_of(const Eigen::Vector3d& p) const {
+  const int i = int(std::floor((p.x() - x0) / cell)), j = int(std::floor((p.y() - y0) / cell));
+  if (i < 0 || j < 0 || i >= nx || j >= ny) return -1;
+  return j * nx + i;
+}
+
+TopSurface top_surface(const Cloud& cloud, double cell, double top_layer) {
+  TopSurface t;
+  t.cell = cell;
+  if (cloud.empty()) return t;
+  const auto [lo, hi] = cloud.bounds();
+  t.origin = 0.5 * (lo + hi);
+  t.points.reserve(cloud.size());
+  for (std::size_t i = 0; i < cloud.size(); ++i) t.points.push_back(cloud.point(i) - t.origin);
+  const Eigen::Vector3d llo = lo - t.origin, lhi = hi - t.origin;
+  t.x0 = llo.x();
+  t.y0 = llo.y();
+  t.nx = std::max(1, int(std::ceil((lhi.x() - llo.x()) / cell)) + 1);
+  t.ny = std::max(1, int(std::ceil((lhi.y() - llo.y()) / cell)) + 1);
+  const float nan = std::numeric_limits<float>::quiet_NaN();
+  std::vector<float> first(std::size_t(t.nx) * std::size_t(t.ny), -std::numeric_limits<float>::infinity());
+  std::vector<float> second = first;
+  for (const auto& p : t.points) {
+    const int c = t.cell_of(p);
+    const auto z = float(p.z());
+    auto& a = first[std::size_t(c)];
+    auto& b = second[std::size_t(c)];
+    if (z > a) b = a, a = z;
+    else if (z > b) b = z;
+  }
+  t.top.assign(first.size(), nan);
+  for (std::size_t c = 0; c < first.size(); ++c)
+    if (std::isfinite(second[c])) t.top[c] = second[c];
+    else if (std::isfinite(first[c])) t.top[c] = first[c];
+  t.in_top.assign(t.points.size(), 0);
+  std::vector<double> zs;
+  zs.reserve(t.points.size());
+  for (std::size_t i = 0; i < t.points.size(); ++i) {
+    const double top_z = t.top[std::size_t(t.cell_of(t.points[i]))];
+    t.in_top[i] = t.points[i].z() >= top_z - top_layer ? 1 : 0;
+    zs.push_back(t.points[i].z());
+  }
+  const auto k = std::size_t(0.01 * double(zs.size() - 1));
+  std::nth_element(zs.begin(), zs.begin() + std::ptrdiff_t(k), zs.end());
+  t.ground_z = zs[k];
+  return t;
+}
+
+RoofRegion roof_region(const TopSurface& t, double min_height, double min_area) {
+  RoofRegion r;
+  if (t.points.empty()) {
+    r.reason = "the cloud has no points";
+    return r;
+  }
+  const double cell_area = t.cell * t.cell;
+  std::vector<int> label(t.top.size(), -1);
+  std::vector<int> best;
+  double highest = -std::numeric_limits<double>::infinity();
+  for (float z : t.top)
+    if (std::isfinite(z)) highest = std::max(highest, double(z) - t.ground_z);
+  auto high = [&](int c) { return std::isfinite(t.top[std::size_t(c)]) && t.top[std::size_t(c)] - t.ground_z >= min_height; };
+  int next = 0;
+  for (int c0 = 0; c0 < int(t.top.size()); ++c0) {
+    if (label[std::size_t(c0)] >= 0 || !high(c0)) continue;
+    std::vector<int> comp;
+    std::deque<int> queue{c0};
+    label[std::size_t(c0)] = next;
+    while (!queue.empty()) {
+      const int c = queue.front();
+      queue.pop_front();
+      comp.push_back(c);
+      const int i = c % t.nx, j = c / t.nx;
+      for (int dj = -1; dj <= 1; ++dj)
+        for (int di = -1; di <= 1; ++di) {
+          const int a = i + di, b = j + dj;
+          if (a < 0 || b < 0 || a >= t.nx || b >= t.ny) continue;
+          const int n = b * t.nx + a;
+          if (label[std::size_t(n)] < 0 && high(n)) label[std::size_t(n)] = next, queue.push_back(n);
+        }
+    }
+    if (comp.size() > best.size()) best = std::move(comp);
+    ++next;
+  }
+  const double area = double(best.size()) * cell_area;
+  if (best.empty()) {
+    r.reason = fmt::format("every top lies within {:.1f} m of the ground (highest {:.2f} m): a ground plane or low clutter",
+                           min_height, std::max(0.0, highest));
+    return r;
+  }
+  if (area < min_area) {
+    r.reason = fmt::format("the largest top standing {:.1f} m over the ground covers {:.1f} m² (a roof needs {:.0f} m²): a "
+                           "wall, a pole or a statue",
+                           min_height, area, min_area);
+    return r;
+  }
+  std::sort(best.begin(), best.end());
+  std::vector<std::uint8_t> in(t.top.size(), 0);
+  double top_h = 0;
+  for (int c : best) in[std::size_t(c)] = 1, top_h = std::max(top_h, double(t.top[std::size_t(c)]) - t.ground_z);
+  for (std::size_t i = 0; i < t.points.size(); ++i)
+    if (t.in_top[i] && in[std::size_t(t.cell_of(t.points[i]))]) r.top_points.push_back(t.points[i]);
+  r.found = true;
+  r.cells = std::move(best);
+  r.area_m2 = area;
+  r.height_m = top_h;
+  return r;
+}
+
+}  // namespace jishou

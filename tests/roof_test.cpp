@@ -1,0 +1,247 @@
+// The roof room: the parametric model, the fit on generated roofs of every form (noise and an
+// occluded patch), the ridge walk and the slot rules (a missing beast, an extra low bump, a
+// grade-1 row of two), no roof in a ground plane or a pole, and the end-to-end cloud path.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+
+#include "library/random.hpp"
+#include "roof/component_finder.hpp"
+#include "roof/roof_finder.hpp"
+#include "roof/roof_fit.hpp"
+#include <fmt/format.h>
+
+#include "tests/test_support.hpp"
+
+namespace {
+using namespace jishou;
+namespace fs = std::filesystem;
+using Eigen::Vector3d;
+
+constexpr double kNoise = 0.003;    // survey noise of the generated roofs (m)
+constexpr double kSpacing = 0.05;   // their point spacing (m)
+
+RoofModel truth_model(RoofForm form, bool dbl) {
+  RoofModel m;
+  m.form = form;
+  m.double_eave = dbl;
+  m.roof_type = roof_type_of(form, dbl);
+  m.origin = Vector3d(500123.4, 4400567.8, 50.0);
+  m.axis = 0.3;  // halls are not aligned with the survey grid
+  m.half_length = form == RoofForm::pyramid ? 5.0 : 8.0;
+  m.half_depth = 5.0;
+  m.eave_z = dbl ? 9.0 : 6.0;
+  m.rise = 3.2;
+  m.concavity = 0.3;  // 举架: steeper at the ridge
+  m.end_run = 5.0;
+  m.gable_run = 2.2;
+  if (dbl) {
+    m.lower_half_length = m.half_length + 1.5;
+    m.lower_half_depth = m.half_depth + 1.5;
+    m.lower_eave_z = 5.0;
+    m.lower_slope = 0.45;
+  }
+  return m;
+}
+
+// The roof top sampled on a jittered grid with noise, a patch left out (occlusion), and walls
+// below the eaves down to the ground.
+Cloud roof_cloud(const RoofModel& m, std::uint64_t seed) {
+  Cloud c;
+  c.origin = m.origin;
+  CounterRng rng(seed, 7);
+  const double X = std::max(m.half_length, m.lower_half_length), Y = std::max(m.half_depth, m.lower_half_depth);
+  for (double u = -X; u <= X; u += kSpacing)
+    for (double v = -Y; v <= Y; v += kSpacing) {
+      const double uu = u + kSpacing * (rng.uniform() - 0.5), vv = v + kSpacing * (rng.uniform() - 0.5);
+      if (uu > 0.2 * X && uu < 0.45 * X && vv > 0.1 * Y && vv < 0.4 * Y) continue;  // occluded
+      const double h = m.height(uu, vv);
+      if (!std::isfinite(h)) continue;
+      const Vector3d w = m.to_survey(Vector3d(uu, vv, h + kNoise * rng.normal()));
+      c.points.push_back((w - c.origin).cast<float>());
+    }
+  for (double z = 0; z < m.eave_z - 0.5; z += 0.1)  // a wall under the (upper) eave, seen from the ground
+    for (double u = -m.half_length + 1.0; u <= m.half_length - 1.0; u += 0.1)
+      c.points.push_back((m.to_survey(Vector3d(u, -m.half_depth + 1.0, z)) - c.origin).cast<float>());
+  return c;
+}
+
+// Derived tolerances: the eave edges come from the outermost points (one spacing), heights from
+// thousands of points with kNoise noise (the 举架 profile fixes them to well under a centimetre).
+void expect_recovered(const RoofModel& t, const RoofFit& f) {
+  ASSERT_EQ(f.status, RoofFitStatus::found) << f.reason;
+  const RoofModel& m = f.model;
+  EXPECT_EQ(m.form, t.form) << f.reason;
+  EXPECT_EQ(m.double_eave, t.double_eave) << f.reason;
+  EXPECT_NEAR(std::remainder(m.axis - t.axis, 3.14159265358979 / 2), 0.0, 2 * kSpacing / t.half_length);
+  EXPECT_NEAR(m.half_length, t.half_length, 2 * kSpacing);
+  EXPECT_NEAR(m.half_depth, t.half_depth, 2 * kSpacing);
+  const Vector3d o = m.to_survey(Vector3d(0, 0, m.eave_z)), ot = t.to_survey(Vector3d(0, 0, t.eave_z));
+  EXPECT_LT((o - ot).norm(), 2 * kSpacing);
+  EXPECT_NEAR(m.rise, t.rise, 0.02);
+  EXPECT_NEAR(m.concavity, t.concavity, 0.03);
+  if (t.form == RoofForm::gable_hip) {
+    EXPECT_NEAR(m.gable_run, t.gable_run, 4 * kSpacing);
+  }
+  if (t.form == RoofForm::hip) {
+    EXPECT_NEAR(m.end_run, t.end_run, 4 * kSpacing);
+  }
+  EXPECT_LT(f.rms_m, 2 * kNoise);
+}
+
+TEST(RoofFit, RecoversEveryFormWithNoiseAndOcclusion) {
+  for (RoofForm form : {RoofForm::gable, RoofForm::hip, RoofForm::gable_hip, RoofForm::pyramid})
+    for (bool dbl : {false, true}) {
+      if (dbl && form == RoofForm::gable) continue;
+      SCOPED_TRACE(roof_type_of(form, dbl));
+      const RoofModel t = truth_model(form, dbl);
+      expect_recovered(t, fit_roof(roof_cloud(t, 3)));
+    }
+}
+
+TEST(RoofFit, GivenTypeIsUsedAndAContradictionSaid) {
+  const RoofModel t = truth_model(RoofForm::hip, false);
+  RoofFitSettings st;
+  st.roof_type = "SA";
+  const RoofFit f = fit_roof(roof_cloud(t, 4), st);
+  ASSERT_EQ(f.status, RoofFitStatus::found);
+  EXPECT_EQ(f.model.roof_type, "SA");
+  EXPECT_NE(f.warning.find("fits SH better"), std::string::npos) << f.warning;
+}
+
+TEST(RoofFit, NoRoofInAGroundPlaneOrAPole) {
+  Cloud ground;
+  ground.origin = Vector3d(500000, 4400000, 50);
+  for (double x = -10; x < 10; x += 0.1)
+    for (double y = -10; y < 10; y += 0.1) ground.points.emplace_back(float(x), float(y), 0.0f);
+  RoofFit f = fit_roof(ground);
+  EXPECT_EQ(f.status, RoofFitStatus::no_roof);
+  EXPECT_NE(f.reason.find("no roof found"), std::string::npos);
+  EXPECT_NE(f.reason.find("ground plane"), std::string::npos) << f.reason;
+  for (double z = 0; z < 8; z += 0.02) ground.points.emplace_back(0.0f, 0.0f, float(z));  // a pole
+  f = fit_roof(ground);
+  EXPECT_EQ(f.status, RoofFitStatus::no_roof);
+  EXPECT_NE(f.reason.find("a wall, a pole or a statue"), std::string::npos) << f.reason;
+}
+
+// A hip roof with ridge solids and bumps on one hip: a row (outer end first) of `row` bumps
+// at the slots listed, a taller chui shou behind them, and optionally a low extra bump.
+struct RowCase {
+  std::vector<int> slots;
+  bool extra_low_bump = false;
+};
+
+Cloud hip_with_row(const RoofModel& m, const RowCase& rc) {
+  Cloud c = roof_cloud(m, 5);
+  const auto ridges = ridge_lines(m, 0.05);
+  for (const RidgeLine& r : ridges) {  // ridge solids 0.35 m over the crest, 0.3 m wide
+    for (double s = 0; s < r.length(); s += 0.03) {
+      Vector3d d;
+      const Vector3d p = r.at(s, &d);
+      const Vector3d side = Vector3d(-d.y(), d.x(), 0).normalized();
+      for (double l = -0.15; l <= 0.15; l += 0.03)
+        c.points.push_back((m.to_survey(p + l * side + Vector3d(0, 0, 0.35)) - c.origin).cast<float>());
+    }
+  }
+  const RidgeLine* hip = nullptr;
+  for (const auto& r : ridges)
+    if (r.kind == RidgeKind::hip && !hip) hip = &r;
+  auto bump = [&](double s, double len, double height) {
+    for (double a = -len / 2; a <= len / 2; a += 0.015)
+      for (double z = 0; z <= height; z += 0.015) {
+        Vector3d d;
+        const Vector3d p = hip->at(s + a, &d);
+        c.points.push_back((m.to_survey(p + Vector3d(0, 0, 0.35 + z)) - c.origin).cast<float>());
+      }
+  };
+  const double pitch = 0.42;
+  for (int k : rc.slots) bump(0.55 + pitch * k, 0.16, 0.3);
+  const int last = rc.slots.empty() ? 0 : rc.slots.back();
+  bump(0.55 + pitch * (last + 1) + 0.15, 0.3, 0.55);           // the chui shou
+  if (rc.extra_low_bump) bump(0.55 + pitch * (last + 1) + 0.8, 0.1, 0.12);  // behind it, low
+  return c;
+}
+
+const RidgeRow& row_of(const ComponentSearch& s, RidgeKind kind, int bumps_at_least) {
+  for (const auto& r : s.rows)
+    if (r.kind == kind && r.bumps >= bumps_at_least) return r;
+  static RidgeRow none;
+  return none;
+}
+
+TEST(ComponentFinder, RowWithAMissingBeastKeepsItsSlot) {
+  const RoofModel m = truth_model(RoofForm::hip, false);
+  const ComponentSearch s = find_components(hip_with_row(m, {{0, 1, 3}, false}), m);
+  const RidgeRow& r = row_of(s, RidgeKind::hip, 3);
+  ASSERT_GE(r.ridge, 0);
+  EXPECT_EQ(r.grade, 3);
+  EXPECT_EQ(r.empty_slots, std::vector<int>{2});
+  std::vector<std::string> labels;
+  for (const auto& c : s.components)
+    if (c.ridge == r.ridge) labels.push_back(c.label);
+  EXPECT_EQ(labels, (std::vector<std::string>{"chuishou", "xianren", "long", "shizi"}));  // slot 3 is the lion
+}
+
+TEST(ComponentFinder, ExtraLowBumpIsNoSlotAndGradeOneRowOfTwo) {
+  const RoofModel m = truth_model(RoofForm::hip, false);
+  const ComponentSearch s = find_components(hip_with_row(m, {{0, 1}, true}), m);
+  const RidgeRow& r = row_of(s, RidgeKind::hip, 3);
+  ASSERT_GE(r.ridge, 0);
+  EXPECT_EQ(r.grade, 1);
+  EXPECT_EQ(r.slots, 2);
+  ASSERT_FALSE(r.anomalies.empty());
+  EXPECT_NE(r.anomalies.front().find("no chui shou"), std::string::npos) << r.anomalies.front();
+  int on_ridge = 0;
+  for (const auto& c : s.components) on_ridge += c.ridge == r.ridge;
+  EXPECT_EQ(on_ridge, 3);  // immortal, dragon, chui shou; the low bump is not a component
+  EXPECT_EQ(s.grade, 1);
+}
+
+TEST(RoofFinder, TooSparseSaysTheSpacings) {
+  const RoofModel t = truth_model(RoofForm::hip, false);
+  RoofFinderSettings st;
+  st.smallest_component_m = 0.1;  // needs 0.02 m, the cloud has about kSpacing
+  const RoofFinding f = find_roof(roof_cloud(t, 6), st);
+  EXPECT_EQ(f.status, RoofFindingStatus::too_sparse);
+  EXPECT_NE(f.reason.find("needs 0.020 m"), std::string::npos) << f.reason;
+}
+
+// End to end: a synthetic building with its detections withheld (building.toml names only the
+// cloud) runs from the cloud alone; a ground plane fails with "no roof found" and exit 65.
+TEST(RoofCli, CloudOnlyBuildingRunsEndToEnd) {
+  const jishou::test::TempDir tmp;
+  const fs::path dir = tmp.path();
+  ASSERT_EQ(jishou::test::run_cli(fmt::format("synth --roof-type SP --grade 1 --seed 3 --id hall --out '{}/src'", dir.string())).exit_code, 0);
+  fs::create_directories(dir / "hall");
+  fs::copy_file(dir / "src/scan.ply", dir / "hall/scan.ply");
+  std::ofstream(dir / "hall/building.toml") << "name = \"hall\"\ncloud = \"scan.ply\"\ntruth = \"../src/truth.json\"\n";
+  const jishou::test::CliResult r = jishou::test::run_cli(fmt::format("run '{}/hall' --out '{}/out' --json", dir.string(), dir.string()));
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const auto pj = nlohmann::json::parse(std::ifstream(dir / "out/hall/placements.json"));
+  EXPECT_EQ(pj["detections_from"], "cloud");
+  EXPECT_EQ(pj["roof_type"], "SP");
+  EXPECT_EQ(pj["grade"], 1);
+  const auto& acc = pj["accuracy"];
+  EXPECT_EQ(acc["false_placements"], 0) << acc.dump();
+  EXPECT_GE(acc["placed_within_lod300"].get<int>(), int(0.9 * acc["truth_components"].get<int>())) << acc.dump();
+  EXPECT_TRUE(fs::exists(dir / "out/hall/roof.json"));
+  EXPECT_TRUE(fs::exists(dir / "out/hall/cloud_detections.json"));
+
+  fs::create_directories(dir / "flat");
+  std::ofstream ply(dir / "flat/scan.xyz");
+  for (int i = 0; i < 100; ++i)
+    for (int j = 0; j < 100; ++j) ply << 500000 + 0.1 * i << " " << 4400000 + 0.1 * j << " 50\n";
+  ply.close();
+  std::ofstream(dir / "flat/building.toml") << "name = \"flat\"\ncloud = \"scan.xyz\"\n";
+  const jishou::test::CliResult f = jishou::test::run_cli(fmt::format("run '{}/flat' --out '{}/out2' --json", dir.string(), dir.string()));
+  EXPECT_EQ(f.exit_code, 65) << f.err;
+  EXPECT_NE(f.out.find("no roof found"), std::string::npos) << f.out;
+  const jishou::test::CliResult g = jishou::test::run_cli(fmt::format("roof '{}/flat/scan.xyz'", dir.string()));
+  EXPECT_EQ(g.exit_code, 65);
+  EXPECT_NE(g.err.find("ground plane"), std::string::npos) << g.err;
+}
+
+}  // namespace

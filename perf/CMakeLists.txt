@@ -4,7 +4,7 @@ file(GLOB JISHOU_BENCHES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_bench.c
 foreach(src ${JISHOU_BENCHES})
   get_filename_component(name ${src} NAME_WE)
   add_executable(${name} ${src})
-  target_link_libraries(${name} PRIVATE jishou::synth jishou::scheduler jishou::kernels jishou::engine
+  target_link_libraries(${name} PRIVATE jishou::synth jishou::scheduler jishou::roof jishou::kernels jishou::engine
     jishou::library jishou_fixtures benchmark::benchmark TBB::tbb)
   set_target_properties(${name} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/perf)
   target_compile_definitions(${name} PRIVATE JISHOU_SHARED_DIR_DEFAULT="${PROJECT_SOURCE_DIR}/../shared")

@@ -20,7 +20,10 @@ constexpr double kCrestStretchM = 0.1;   // crest votes: one per stretch this lo
 constexpr double kCrestWindowM = 0.12;   // crest line: points this near the most common height (m)
 constexpr double kCrestHuberM = 0.02;    // and its Huber threshold (m)
 constexpr int kCrestRounds = 5;
-constexpr double kApexRadiusM = 0.9;     // the finial stands within this plan distance of the apex
+constexpr double kTileEndRiseM = 0.1;    // a tile end's points reach this far over the eave line (m)
+constexpr double kTileEndInsideM = 0.03; // and this far inside it and beside its hanging part (m)
+constexpr double kApexRadiusM = 0.9;
+constexpr double kMainCrestShare = 0.3;  // main ridge crest: from the middle, this share in from each end     // the finial stands within this plan distance of the apex
 constexpr double kChuiClearRatio = 0.6;  // an innermost bump lower than this share of the row is no chui shou
 
 struct FramePoint {
@@ -142,8 +145,10 @@ struct Finder {
   std::vector<bool> claimed;
   ComponentSearch out;
 
+  // The component's box: the frame box of its points and of `extra` frame points (where it stands
+  // on the ridge or hangs from the eave: the parts the search cut off), as a survey box.
   FoundComponent make(Category c, Beast b, const char* pinyin, std::string slot, const std::vector<std::size_t>& fps,
-                      double height, double conf) {
+                      double height, double conf, const std::vector<Eigen::Vector3d>& extra = {}) {
     FoundComponent fc;
     fc.category = c;
     fc.beast = b;
@@ -152,15 +157,20 @@ struct Finder {
     fc.points = fps.size();
     fc.height_m = height;
     fc.confidence = std::clamp(conf, 0.0, 1.0);
-    Eigen::Vector3d lo = Eigen::Vector3d::Constant(1e300), hi = -lo;
+    Eigen::Vector3d flo = Eigen::Vector3d::Constant(1e300), fhi = -flo;
     for (std::size_t k : fps) {
-      const Eigen::Vector3d w = m.to_survey(pts[k].f);
-      lo = lo.cwiseMin(w);
-      hi = hi.cwiseMax(w);
+      flo = flo.cwiseMin(pts[k].f);
+      fhi = fhi.cwiseMax(pts[k].f);
       claimed[k] = true;
     }
-    fc.lo = lo;
-    fc.hi = hi;
+    for (const auto& e : extra) flo = flo.cwiseMin(e), fhi = fhi.cwiseMax(e);
+    fc.lo = Eigen::Vector3d::Constant(1e300);
+    fc.hi = -fc.lo;
+    for (int i = 0; i < 8; ++i) {
+      const Eigen::Vector3d w = m.to_survey(Eigen::Vector3d((i & 1) ? fhi.x() : flo.x(), (i & 2) ? fhi.y() : flo.y(), (i & 4) ? fhi.z() : flo.z()));
+      fc.lo = fc.lo.cwiseMin(w);
+      fc.hi = fc.hi.cwiseMax(w);
+    }
     return fc;
   }
 };
@@ -265,7 +275,18 @@ void search_ridges(Finder& F) {
     corridor[std::size_t(best)].push_back({bp.s, h, bp.d, k});
   }
   std::vector<Crest> crests;
-  for (const auto& c : corridor) crests.push_back(fit_crest(c));
+  for (std::size_t ri = 0; ri < ridges.size(); ++ri) {
+    if (ridges[ri].kind != RidgeKind::main) {
+      crests.push_back(fit_crest(corridor[ri]));
+      continue;
+    }
+    // The main ridge's crest from its middle: the wen shou may cover half of a short ridge.
+    const double L = ridges[ri].length();
+    std::vector<CorridorPoint> middle;
+    for (const auto& c : corridor[ri])
+      if (c.s > kMainCrestShare * L && c.s < (1 - kMainCrestShare) * L) middle.push_back(c);
+    crests.push_back(fit_crest(middle.size() >= 10 ? middle : corridor[ri]));
+  }
   if (F.m.form == RoofForm::pyramid) {  // the finial over the apex, before the hips' upper ends
     double crest_h = 0;
     for (std::size_t ri = 0; ri < ridges.size(); ++ri) crest_h = std::max(crest_h, crests[ri].a);
@@ -283,13 +304,13 @@ void search_ridges(Finder& F) {
     const std::vector<Bump> bumps = bumps_over(free, crests[ri], F.st);
     const RidgeLine& r = ridges[ri];
     if (r.kind == RidgeKind::main) {
-      // Wen shou: the outermost bump at each end, within a quarter of the ridge.
+      // Wen shou: the largest bump at each end, within a quarter of the ridge.
       const double L = r.length();
       for (int end = 0; end < 2; ++end) {
         const Bump* pick = nullptr;
         for (const auto& b : bumps) {
           const bool near = end == 0 ? b.mid() < 0.25 * L : b.mid() > 0.75 * L;
-          if (near && (!pick || (end == 0 ? b.mid() < pick->mid() : b.mid() > pick->mid()))) pick = &b;
+          if (near && (!pick || b.fps.size() > pick->fps.size())) pick = &b;  // the largest: a tail may come apart
         }
         if (!pick) {
           F.out.anomalies.push_back(fmt::format("main ridge: no wen shou at the {}u end", end == 0 ? "−" : "+"));
@@ -336,45 +357,54 @@ void search_corners(Finder& F) {
     }
     F.out.components.push_back(F.make(Category::tao_shou, Beast::none, "",
                                       fmt::format("{}eave corner {}u {}v", c.lower ? "lower " : "", sign_name(c.p.x()), sign_name(c.p.y())),
-                                      fps, 0, 0.55 + 0.4 * clarity(fps.size(), F.st)));
+                                      fps, 0, 0.55 + 0.4 * clarity(fps.size(), F.st), {c.p}));  // it hangs from the corner
   }
 }
 
+// Tile ends along every eave side: clusters of the points hanging below the eave line outside it
+// (the eave's own edge stands just outside the fitted line at eave height), each then taking every
+// off-roof point of its stretch of the eave, up to a little over the eave line.
 void search_eaves(Finder& F) {
   int side_index = 0;
   for (const EaveSide& e : eave_sides(F.m)) {
     const Eigen::Vector2d a = e.a.head<2>(), along = (e.b - e.a).head<2>().normalized(), out = e.outward.head<2>();
     const double len = (e.b - e.a).head<2>().norm();
-    std::vector<std::pair<double, std::size_t>> cand;
-    std::map<std::size_t, double> reach;  // outward distance of each candidate point
+    struct Near {
+      double t, w;
+      std::size_t k;
+      bool below;
+    };
+    std::vector<Near> near;
     for (std::size_t k = 0; k < F.pts.size(); ++k) {
       const Eigen::Vector3d& f = F.pts[k].f;
       const Eigen::Vector2d d = f.head<2>() - a;
       const double t = d.dot(along), w = d.dot(out);
-      if (F.claimed[k] || w < 0.02 || w > F.st.eave_reach_m || t < F.st.corner_clear_m || t > len - F.st.corner_clear_m) continue;
-      if (f.z() > e.a.z() + 0.05 || f.z() < e.a.z() - 0.6 || !off_roof(F, f)) continue;
-      cand.push_back({t, k});
-      reach[k] = w;
+      if (F.claimed[k] || w < -kTileEndInsideM || w > F.st.eave_reach_m || t < F.st.corner_clear_m || t > len - F.st.corner_clear_m) continue;
+      if (f.z() > e.a.z() + kTileEndRiseM || f.z() < e.a.z() - 0.6 || !off_roof(F, f)) continue;
+      near.push_back({t, w, k, w >= 0.02 && f.z() < e.a.z() - F.st.tile_end_drop_m});
     }
-    std::sort(cand.begin(), cand.end());
-    std::vector<std::size_t> cur;
-    double last = -1e300;
+    std::sort(near.begin(), near.end(), [](const Near& x, const Near& y) { return x.t != y.t ? x.t < y.t : x.k < y.k; });
     int found = 0;
-    auto flush = [&] {
-      double out_most = 0;  // a tile end projects past the eave; slivers of the eave edge do not
-      for (std::size_t k : cur) out_most = std::max(out_most, reach[k]);
-      if (cur.size() >= F.st.min_points && out_most >= F.st.tile_end_reach_m)
-        F.out.components.push_back(F.make(Category::other, Beast::none, "goutou",
-                                          fmt::format("{}eave side {} tile end {}", e.lower ? "lower " : "", side_index, found++), cur, 0,
-                                          0.55 + 0.4 * clarity(cur.size(), F.st)));
-      cur.clear();
+    auto take = [&](double t0, double t1, double out_most, std::size_t below) {
+      if (below < F.st.min_points || out_most < F.st.tile_end_reach_m) return;
+      std::vector<std::size_t> fps;
+      for (const Near& n : near)
+        if (n.t >= t0 - kTileEndInsideM && n.t <= t1 + kTileEndInsideM) fps.push_back(n.k);
+      F.out.components.push_back(F.make(Category::other, Beast::none, "goutou",
+                                        fmt::format("{}eave side {} tile end {}", e.lower ? "lower " : "", side_index, found++), fps, 0,
+                                        0.55 + 0.4 * clarity(below, F.st)));
     };
-    for (const auto& [t, k] : cand) {
-      if (!cur.empty() && t - last > 2 * F.st.gap_m) flush();
-      cur.push_back(k);
-      last = t;
+    double t0 = 0, last = -1e300, out_most = 0;
+    std::size_t below = 0;
+    for (const Near& n : near) {
+      if (!n.below) continue;
+      if (below > 0 && n.t - last > 2 * F.st.gap_m) take(t0, last, out_most, below), below = 0, out_most = 0;
+      if (below == 0) t0 = n.t;
+      ++below;
+      last = n.t;
+      out_most = std::max(out_most, n.w);
     }
-    flush();
+    if (below > 0) take(t0, last, out_most, below);
     ++side_index;
   }
 }

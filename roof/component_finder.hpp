@@ -30,6 +30,7 @@ struct ComponentFinderSettings {
   double off_roof_m = 0.06;      // eave search: points nearer the roof surface are roof (m)
   double corner_reach_m = 1.2;   // tao shou: how far outside the eave corner to look (m)
   double eave_reach_m = 0.5;     // tile ends: how far outside the eave line (m)
+  double tile_end_drop_m = 0.03;   // tile ends: points at least this far below the eave line (m)
   double tile_end_reach_m = 0.08;  // tile ends: project at least this far past the eave line (m)
   double corner_clear_m = 1.0;   // tile ends: not this near an eave corner (the tao shou's place) (m)
 };

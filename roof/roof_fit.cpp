@@ -7,6 +7,8 @@
 #include <limits>
 #include <numeric>
 
+#include <tbb/parallel_for.h>
+
 #include <fmt/format.h>
 #include <unsupported/Eigen/NonLinearOptimization>
 #include <unsupported/Eigen/NumericalDiff>
@@ -202,22 +204,19 @@ std::vector<Candidate> candidates_for(const RoofModel& base, bool double_possibl
     if (dbl && !double_possible) continue;
     for (RoofForm f : {RoofForm::gable, RoofForm::hip, RoofForm::gable_hip, RoofForm::pyramid}) {
       if (dbl && f == RoofForm::gable) continue;  // no double-eave gable types
-      std::vector<std::pair<double, double>> starts = {{Y, 0.5 * Y}};  // (end run, gable run)
-      if (f == RoofForm::hip) starts = {{0.8 * Y, 0}, {Y, 0}, {1.25 * Y, 0}};
-      if (f == RoofForm::gable_hip) starts = {{Y, 0.3 * Y}, {Y, 0.5 * Y}, {Y, 0.7 * Y}};
-      for (const auto& [er, gr] : starts) {
-        Candidate c{base, {Param::eave_z, Param::rise, Param::concavity}};
-        c.model.form = f;
-        c.model.double_eave = dbl;
-        c.model.roof_type = roof_type_of(f, dbl);
-        c.model.end_run = er;
-        c.model.gable_run = gr;
-        if (f != RoofForm::gable) c.params.push_back(Param::upturn);
-        if (f == RoofForm::hip || f == RoofForm::gable_hip) c.params.push_back(Param::end_run);
-        if (f == RoofForm::gable_hip) c.params.push_back(Param::gable_run);
-        if (dbl) c.params.insert(c.params.end(), {Param::lower_eave_z, Param::lower_slope});  // the skirt is narrow: straight
-        out.push_back(std::move(c));
-      }
+      // One start (end faces at the front's pitch, the gable foot half way): refine_runs' grid
+      // search then places the creases.
+      Candidate c{base, {Param::eave_z, Param::rise, Param::concavity}};
+      c.model.form = f;
+      c.model.double_eave = dbl;
+      c.model.roof_type = roof_type_of(f, dbl);
+      c.model.end_run = Y;
+      c.model.gable_run = 0.5 * Y;
+      if (f != RoofForm::gable) c.params.push_back(Param::upturn);
+      if (f == RoofForm::hip || f == RoofForm::gable_hip) c.params.push_back(Param::end_run);
+      if (f == RoofForm::gable_hip) c.params.push_back(Param::gable_run);
+      if (dbl) c.params.insert(c.params.end(), {Param::lower_eave_z, Param::lower_slope});  // the skirt is narrow: straight
+      out.push_back(std::move(c));
     }
   }
   return out;
@@ -324,7 +323,9 @@ RoofFit fit_roof(const Cloud& cloud, const RoofFitSettings& st) {
   for (std::size_t i = 0; i < uvz.size(); i += stride) sample.push_back(uvz[i]);
   std::vector<Candidate> cands = candidates_for(base, fp.double_eave);
   std::vector<std::pair<Score, std::size_t>> scored;
-  for (std::size_t i = 0; i < cands.size(); ++i) {
+  std::vector<Score> scores(cands.size());
+  // The candidates are independent: fitted in parallel, each written to its own slot.
+  tbb::parallel_for(std::size_t(0), cands.size(), [&](std::size_t i) {
     initial_heights(cands[i].model, sample);
     fit_surface(cands[i], sample, st.huber_m);
     // The slopes alone: the ridge solids and what stands on them are not the surface.
@@ -332,8 +333,9 @@ RoofFit fit_roof(const Cloud& cloud, const RoofFitSettings& st) {
     const std::vector<Eigen::Vector3d> slopes = slope_points(cands[i].model, sample, st.ridge_clear_m);
     refine_runs(cands[i], slopes, st.huber_m);
     fit_surface(cands[i], slope_points(cands[i].model, sample, st.ridge_clear_m), st.huber_m);
-    scored.push_back({score(cands[i].model, sample, cands[i].params.size(), st), i});
-  }
+    scores[i] = score(cands[i].model, sample, cands[i].params.size(), st);
+  });
+  for (std::size_t i = 0; i < cands.size(); ++i) scored.push_back({scores[i], i});
   std::sort(scored.begin(), scored.end(), [](const auto& a, const auto& b) {
     return a.first.criterion != b.first.criterion ? a.first.criterion < b.first.criterion : a.second < b.second;
   });

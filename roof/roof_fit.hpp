@@ -21,7 +21,7 @@ struct RoofFitSettings {
   double so_overhang_m = 0.25;       // a gable roof overhanging its gable walls by more is SO, else SF (m)
   double inlier_m = 0.1;             // roof points within this of the model enter the RMS (m)
   double ridge_clear_m = 0.5;        // points this near a ridge (plan) are ridge, not slope (m)
-  std::size_t max_fit_points = 30000;  // surface-fit sample (every k-th top point)
+  std::size_t max_fit_points = 12000;  // surface-fit sample (every k-th top point)
   std::string roof_type;             // given: that type is used (the others fitted only to compare)
 };
 

@@ -1,0 +1,96 @@
+// The roof from the cloud alone on synthetic complexes (12 buildings over all nine roof types;
+// JISHOU_ROOF_SEEDS="5,21" picks the complexes): the same complex run with its detections given
+// (the baseline, same run) and withheld (--detect cloud). Prints per seed the fraction of true
+// components placed within LoD 300 and the false placements of both, the grade and — with the
+// roof type not given — the roof type right per building, the roof stage's share of the cloud
+// run's time, and the ratio of the two runs' times. Synthesis is outside the timings.
+#include <benchmark/benchmark.h>
+#include <sys/resource.h>
+
+#include <chrono>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
+#include "engine/cloud_io.hpp"
+#include "roof/roof_finder.hpp"
+#include "scheduler/cloud_detections.hpp"
+#include "scheduler/run.hpp"
+#include "synth/starter_library.hpp"
+#include "synth/synth.hpp"
+#include "synth/truth_scoring.hpp"
+
+namespace {
+namespace fs = std::filesystem;
+
+nlohmann::ordered_json run(const fs::path& site, const fs::path& out, const jishou::Library& lib, jishou::DetectSource src) {
+  fs::remove_all(out);
+  jishou::RunSettings st;
+  st.out = out;
+  st.library = lib.dir;
+  st.scorer = jishou::truth_scorer_factory();
+  st.threads = 2;
+  st.preview = false;
+  st.detect = src;
+  return jishou::run_buildings(jishou::resolve_run_inputs(site / "complex.toml"), st);
+}
+
+void BM_RoofFromCloud(benchmark::State& state) {
+  const auto seed = std::uint64_t(state.range(0));
+  const fs::path root = fs::temp_directory_path() / ("jishou-roof-bench-" + std::to_string(seed));
+  fs::remove_all(root);
+  const jishou::Library lib = jishou::starter_library();
+  const jishou::ComplexReport rep = jishou::synth_complex(lib, 12, seed, root / "site");
+  nlohmann::ordered_json given, cloud;
+  double roof_seconds = 0, given_s = 0, cloud_s = 0;
+  int types_right = 0, grades_right = 0;
+  for (auto _ : state) {
+    auto t0 = std::chrono::steady_clock::now();
+    given = run(root / "site", root / "given", lib, jishou::DetectSource::given);
+    given_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    t0 = std::chrono::steady_clock::now();
+    cloud = run(root / "site", root / "cloud", lib, jishou::DetectSource::cloud);
+    cloud_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  }
+  roof_seconds = 0;
+  for (const auto& b : rep.buildings) {
+    const std::string id = b.dir.filename().string();
+    const auto roof = nlohmann::json::parse(std::ifstream(root / "cloud" / id / "roof.json"));
+    roof_seconds += roof["seconds"]["fit"].get<double>() + roof["seconds"]["components"].get<double>();
+    const auto truth = nlohmann::json::parse(std::ifstream(b.dir / "truth.json"));
+    grades_right += roof["grade"] == truth["grade"];
+    // The roof type with none given: the fit's model selection alone.
+    const jishou::RoofFinding f = jishou::find_roof(jishou::read_cloud(b.dir / "scan.ply"), jishou::roof_finder_settings(lib, ""));
+    types_right += f.fit.model.roof_type == truth["roof_type"].get<std::string>();
+  }
+  const auto& ga = given["accuracy"];
+  const auto& ca = cloud["accuracy"];
+  state.counters["given_within_lod300"] = ga["fraction_within_lod300"].get<double>();
+  state.counters["given_false"] = ga["false_placements"].get<double>();
+  state.counters["cloud_within_lod300"] = ca["fraction_within_lod300"].get<double>();
+  state.counters["cloud_false"] = ca["false_placements"].get<double>();
+  state.counters["cloud_over_given_within"] = ca["placed_within_lod300"].get<double>() / std::max(1.0, ga["placed_within_lod300"].get<double>());
+  state.counters["grades_right"] = grades_right;
+  state.counters["types_right_not_given"] = types_right;
+  state.counters["buildings"] = double(rep.buildings.size());
+  state.counters["roof_stage_share"] = roof_seconds / std::max(cloud_s, 1e-9);
+  state.counters["cloud_over_given_time"] = cloud_s / std::max(given_s, 1e-9);
+  rusage ru{};
+  getrusage(RUSAGE_SELF, &ru);
+  state.counters["peak_rss_mb"] = double(ru.ru_maxrss) / 1024.0;
+  fs::remove_all(root);
+}
+
+void seeds(benchmark::internal::Benchmark* b) {
+  const char* env = std::getenv("JISHOU_ROOF_SEEDS");
+  std::stringstream ss(env ? env : "5");
+  std::string item;
+  while (std::getline(ss, item, ',')) b->Arg(std::stoll(item));
+}
+
+BENCHMARK(BM_RoofFromCloud)->Apply(seeds)->Iterations(1)->Unit(benchmark::kSecond)->UseRealTime();
+
+}  // namespace
+
+BENCHMARK_MAIN();

@@ -7,6 +7,7 @@
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
+#include <tbb/task_arena.h>
 
 #include "library/random.hpp"
 #include "roof/component_finder.hpp"
@@ -207,6 +208,21 @@ TEST(RoofFinder, TooSparseSaysTheSpacings) {
   const RoofFinding f = find_roof(roof_cloud(t, 6), st);
   EXPECT_EQ(f.status, RoofFindingStatus::too_sparse);
   EXPECT_NE(f.reason.find("needs 0.020 m"), std::string::npos) << f.reason;
+}
+
+// The same cloud gives the same roof.json at any thread count (the seconds aside).
+void expect_same_at_one_and_two_threads(const Cloud& cloud) {
+  nlohmann::ordered_json one, two;
+  tbb::task_arena(1).execute([&] { one = roof_finding_json(find_roof(cloud)); });
+  tbb::task_arena(2).execute([&] { two = roof_finding_json(find_roof(cloud)); });
+  one.erase("seconds");
+  two.erase("seconds");
+  EXPECT_EQ(one.dump(), two.dump());
+}
+
+TEST(RoofFinder, SameResultAtAnyThreadCount) {
+  expect_same_at_one_and_two_threads(hip_with_row(truth_model(RoofForm::hip, false), {{0, 1, 2}, false}));
+  expect_same_at_one_and_two_threads(roof_cloud(truth_model(RoofForm::gable_hip, true), 8));
 }
 
 // End to end: a synthetic building with its detections withheld (building.toml names only the

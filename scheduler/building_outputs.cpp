@@ -1,4 +1,5 @@
 #include "scheduler/building_outputs.hpp"
+#include "roof/roof_mesh.hpp"
 
 #include <map>
 
@@ -99,7 +100,8 @@ std::optional<nlohmann::ordered_json> finish_building(BuildingResult& b, const R
   if (!p.roof.is_null()) write_text_atomic(dir / "roof.json", p.roof.dump(1) + "\n");
   if (!p.cloud_detections.is_null()) write_text_atomic(dir / "cloud_detections.json", p.cloud_detections.dump(1) + "\n");
   write_text_atomic(dir / "placements.json", pj.dump(1) + "\n");
-  write_text_atomic(dir / "roof.glb", roof_glb_bytes(p.input.id, b.components, mesh, offset));
+  const Mesh body = p.roof_model ? roof_body_mesh(*p.roof_model, offset) : Mesh{};
+  write_text_atomic(dir / "roof.glb", roof_glb_bytes(p.input.id, b.components, mesh, offset, p.roof_model ? &body : nullptr));
   if (!image.empty()) write_image_atomic(dir / "preview.png", image, kPreviewWidth, kPreviewHeight);
   maybe_test_crash("outputs", ++buildings_written);
   const Counts c = count(b.components);

@@ -80,7 +80,7 @@ nlohmann::ordered_json ridge_check(const BuildingInput& b, const Library& lib, c
 // ---- GLB -----------------------------------------------------------------------------------------
 
 std::string roof_glb_bytes(const std::string& building_id, const std::vector<ComponentOutcome>& comps,
-                           const MeshLookup& mesh, const Vector3d& offset) {
+                           const MeshLookup& mesh, const Vector3d& offset, const Mesh* roof_body) {
   std::vector<std::string> codes;
   for (const auto& c : comps)
     if (c.status == ComponentStatus::placed && std::find(codes.begin(), codes.end(), c.code) == codes.end()) codes.push_back(c.code);
@@ -94,12 +94,11 @@ std::string roof_glb_bytes(const std::string& building_id, const std::vector<Com
   auto pad4 = [&] {
     while (bin.size() % 4) bin.push_back('\0');
   };
-  for (const auto& code : codes) {
-    const Mesh& m = mesh(code);
+  auto add_mesh = [&](const Mesh& m, const std::string& name, int material, const Vector3d& shift) {
     Eigen::Vector3f lo = Eigen::Vector3f::Constant(1e30f), hi = -lo;
     const std::size_t pos_off = bin.size();
     for (std::size_t i = 0; i < m.vertices.size(); ++i) {
-      const Eigen::Vector3f v = m.vertex(i).cast<float>();  // template frame (small coordinates)
+      const Eigen::Vector3f v = (m.vertex(i) - shift).cast<float>();  // small coordinates
       lo = lo.cwiseMin(v);
       hi = hi.cwiseMax(v);
       bin.append(reinterpret_cast<const char*>(v.data()), 12);
@@ -116,9 +115,13 @@ std::string roof_glb_bytes(const std::string& building_id, const std::vector<Com
                          {"min", {lo.x(), lo.y(), lo.z()}}, {"max", {hi.x(), hi.y(), hi.z()}}});
     accessors.push_back(
         {{"bufferView", view0 + 1}, {"componentType", 5125}, {"count", 3 * m.faces.size()}, {"type", "SCALAR"}});
-    meshes.push_back({{"name", code},
-                      {"primitives", {{{"attributes", {{"POSITION", acc0}}}, {"indices", acc0 + 1}, {"mode", 4}, {"material", 0}}}}});
-  }
+    meshes.push_back({{"name", name},
+                      {"primitives", {{{"attributes", {{"POSITION", acc0}}}, {"indices", acc0 + 1}, {"mode", 4}, {"material", material}}}}});
+  };
+  for (const auto& code : codes) add_mesh(mesh(code), code, 0, Vector3d::Zero());  // template frame
+  // The fitted roof body, in the root's local frame (survey − offset).
+  const bool body = roof_body && !roof_body->faces.empty();
+  if (body) add_mesh(*roof_body, "roof", 1, offset);
   nlohmann::json nodes = nlohmann::json::array();
   nlohmann::json children = nlohmann::json::array();
   nlohmann::json root = {{"name", building_id},
@@ -140,15 +143,22 @@ std::string roof_glb_bytes(const std::string& building_id, const std::vector<Com
                      {"matrix", mat},
                      {"extras", {{"detection", c.detection}, {"code", c.code}, {"class", c.cls}, {"rms_m", c.rms_m}}}});
   }
+  if (body) {
+    children.push_back(int(nodes.size()));
+    nodes.push_back({{"name", "roof"}, {"mesh", int(meshes.size()) - 1}, {"extras", {{"kind", "fitted roof body"}}}});
+  }
   if (!children.empty()) nodes[0]["children"] = children;
   g["nodes"] = nodes;
-  if (!codes.empty()) {
+  if (!meshes.empty()) {
     g["meshes"] = meshes;
     g["accessors"] = accessors;
     g["bufferViews"] = views;
     g["buffers"] = nlohmann::json::array({{{"byteLength", bin.size()}}});
     g["materials"] = nlohmann::json::array(
-        {{{"name", "placed"}, {"pbrMetallicRoughness", {{"baseColorFactor", {0.35, 0.75, 0.35, 1.0}}, {"metallicFactor", 0.0}}}}});
+        {{{"name", "placed"}, {"pbrMetallicRoughness", {{"baseColorFactor", {0.35, 0.75, 0.35, 1.0}}, {"metallicFactor", 0.0}}}},
+         {{"name", "roof"},
+          {"doubleSided", true},
+          {"pbrMetallicRoughness", {{"baseColorFactor", {0.62, 0.38, 0.26, 1.0}}, {"metallicFactor", 0.0}}}}});
   }
   std::string json = g.dump();
   while (json.size() % 4) json.push_back(' ');

@@ -28,9 +28,10 @@ nlohmann::ordered_json ridge_check(const BuildingInput& b, const Library& lib, c
                                    const Eigen::Vector3d& centre);
 
 // glTF 2.0 binary: each template mesh once (template frame), each placed component a node with its
-// matrix in a local frame, the root node translated by `offset` (also in the root's extras).
+// matrix in a local frame, the root node translated by `offset` (also in the root's extras); with
+// `roof_body` (survey coordinates) also the fitted roof as a node "roof".
 std::string roof_glb_bytes(const std::string& building_id, const std::vector<ComponentOutcome>& comps,
-                           const MeshLookup& mesh, const Eigen::Vector3d& offset);
+                           const MeshLookup& mesh, const Eigen::Vector3d& offset, const Mesh* roof_body = nullptr);
 
 // An RGB rendering (width × height) of the scan points (grey) and the fitted templates (placed
 // green, rejected red), oblique orthographic view; deterministic.

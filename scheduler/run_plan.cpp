@@ -94,6 +94,7 @@ void run_roof_stage(BuildingPlan& p, const Library& lib) {
     p.error_code = ExitCode::data;
     return;
   }
+  p.roof_model = f.fit.model;
   if (!f.fit.warning.empty()) log_warn("{}: {}", where, f.fit.warning);
   for (const auto& a : f.search.anomalies) log_warn("{}: roof stage: {}", where, a);
   if (p.input.roof_type.empty()) {

@@ -6,6 +6,7 @@
 #include <filesystem>
 #include <map>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -13,6 +14,7 @@
 
 #include "detection/outcome.hpp"
 #include "library/error.hpp"
+#include "roof/roof_model.hpp"
 #include "scheduler/building_input.hpp"
 #include "scheduler/ledger.hpp"
 #include "scheduler/run.hpp"
@@ -26,6 +28,7 @@ struct BuildingPlan {
   nlohmann::ordered_json photos;         // the photo path's report (null on the 3D path)
   DetectSource source = DetectSource::given;  // where the detections came from
   nlohmann::ordered_json roof;           // the roof stage's roof.json (null when it did not run)
+  std::optional<RoofModel> roof_model;   // the fitted roof (when found): its body goes into roof.glb
   nlohmann::ordered_json cloud_detections;  // its detections (null unless source is cloud)
   std::string error;                     // the building fails with this (no roof found, …)
   ExitCode error_code = ExitCode::ok;

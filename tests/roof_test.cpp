@@ -4,6 +4,8 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstring>
+#include <iterator>
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
@@ -245,6 +247,17 @@ TEST(RoofCli, CloudOnlyBuildingRunsEndToEnd) {
   EXPECT_GE(acc["placed_within_lod300"].get<int>(), int(0.9 * acc["truth_components"].get<int>())) << acc.dump();
   EXPECT_TRUE(fs::exists(dir / "out/hall/roof.json"));
   EXPECT_TRUE(fs::exists(dir / "out/hall/cloud_detections.json"));
+  {  // roof.glb holds the fitted roof body beside the components: its JSON chunk names the node
+    std::ifstream glb(dir / "out/hall/roof.glb", std::ios::binary);
+    std::string bytes((std::istreambuf_iterator<char>(glb)), std::istreambuf_iterator<char>());
+    ASSERT_GT(bytes.size(), 20u);
+    std::uint32_t json_len = 0;
+    std::memcpy(&json_len, bytes.data() + 12, 4);
+    const auto g = nlohmann::json::parse(bytes.substr(20, json_len));
+    bool roof_node = false;
+    for (const auto& n : g["nodes"]) roof_node = roof_node || n.value("name", "") == "roof";
+    EXPECT_TRUE(roof_node);
+  }
 
   fs::create_directories(dir / "flat");
   std::ofstream ply(dir / "flat/scan.xyz");

@@ -74,8 +74,9 @@ void warn_on_rule_violations(const BuildingInput& b, const std::vector<Detection
 
 // The roof stage at plan time (the sequencer needs the detection count): fits the roof, takes
 // the roof type and grade it finds where building.toml leaves them out, and on the cloud path its
-// components as the detections. No roof: the building fails with the reason (it reads the cloud
-// once more, as the photo path does).
+// components as the detections. No roof: on the cloud path the building fails with the reason;
+// with detections given it runs and the finding is said. (It reads the cloud once more, as the
+// photo path does.)
 void run_roof_stage(BuildingPlan& p, const Library& lib) {
   Cloud cloud;
   try {
@@ -90,6 +91,10 @@ void run_roof_stage(BuildingPlan& p, const Library& lib) {
   p.roof = roof_finding_json(f);
   const std::string where = (p.input.dir / kBuildingFile).string();
   if (f.status != RoofFindingStatus::found) {
+    if (p.source != DetectSource::cloud) {  // detections given: they still run, without the type or grade
+      log_warn("{}: roof stage (for the roof type or grade not given): {}", where, f.reason);
+      return;
+    }
     p.error = fmt::format("{}: {}", p.input.cloud.string(), f.reason);
     p.error_code = ExitCode::data;
     return;

@@ -62,6 +62,12 @@ std::vector<Row> rows() {
          EXPECT_EQ(pj["detections_from"], "cloud");
          EXPECT_NE(pj["error"].get<std::string>().find("low clutter"), std::string::npos) << pj["error"];
        }},
+      {"run: detections given but no roof_type, on a cloud without a roof: they run and the roof stage says why",
+       [](const fs::path& t) {
+         building(t / "b", ply(200));
+         test::write_bytes(t / "b" / "building.toml", "name = \"hall\"\ncloud = \"scan.ply\"\ndetections = \"detections.json\"\n");
+       },
+       "run '{}/b' --out '{}/r'", 0, "roof stage (for the roof type or grade not given): no roof found", nullptr},
       {"run: a building whose cloud is random bytes fails, exit 65",
        [](const fs::path& t) { building(t / "b", "\x01\x02garbage\xff not a cloud"); }, "run '{}/b' --out '{}/r'", 65,
        "scan.ply", nullptr},

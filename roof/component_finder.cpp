@@ -23,6 +23,8 @@ constexpr int kCrestRounds = 5;
 constexpr double kTileEndRiseM = 0.1;    // a tile end's points reach this far over the eave line (m)
 constexpr double kTileEndInsideM = 0.03; // and this far inside it and beside its hanging part (m)
 constexpr double kApexRadiusM = 0.9;
+constexpr double kBaseConfidence = 0.55;  // a filled slot is confident (≥ the rule's 0.5: its variants compete)
+constexpr double kClarityGain = 0.4;
 constexpr double kMainCrestShare = 0.3;  // main ridge crest: from the middle, this share in from each end     // the finial stands within this plan distance of the apex
 constexpr double kChuiClearRatio = 0.6;  // an innermost bump lower than this share of the row is no chui shou
 
@@ -134,8 +136,10 @@ std::vector<Bump> bumps_over(std::vector<CorridorPoint> cp, const Crest& crest, 
   return out;
 }
 
-double clarity(std::size_t points, const ComponentFinderSettings& st) {
-  return std::min(1.0, double(points) / double(4 * st.min_points));
+// How clearly a slot is filled: from kBaseConfidence with a handful of points to
+// kBaseConfidence + kClarityGain with four times the minimum.
+double slot_confidence(std::size_t points, const ComponentFinderSettings& st) {
+  return kBaseConfidence + kClarityGain * std::min(1.0, double(points) / double(4 * st.min_points));
 }
 
 struct Finder {
@@ -203,7 +207,7 @@ void assign_row(Finder& F, int ri, const RidgeLine& r, const std::vector<Bump>& 
   const Bump chui = b.back();
   b.pop_back();
   F.out.components.push_back(F.make(Category::chui_shou, Beast::none, "", name + " chui shou", chui.fps, chui.height,
-                                    0.55 + 0.4 * clarity(chui.fps.size(), F.st)));
+                                    slot_confidence(chui.fps.size(), F.st)));
   F.out.components.back().ridge = ri;
   // Extra bumps: much lower than the row's median.
   std::vector<Bump> row_b;
@@ -242,7 +246,7 @@ void assign_row(Finder& F, int ri, const RidgeLine& r, const std::vector<Bump>& 
     }
     const Beast beast = ridge_row_order()[std::size_t(slot)].beast;
     FoundComponent fc = F.make(Category::zou_shou, beast, "", fmt::format("{} slot {}", name, slot), row_b[i].fps,
-                               row_b[i].height, 0.55 + 0.4 * clarity(row_b[i].fps.size(), F.st));
+                               row_b[i].height, slot_confidence(row_b[i].fps.size(), F.st));
     fc.ridge = ri;
     fc.slot_index = slot;
     F.out.components.push_back(std::move(fc));
@@ -295,7 +299,7 @@ void search_ridges(Finder& F) {
     for (std::size_t k = 0; k < F.pts.size(); ++k)
       if (F.pts[k].f.head<2>().norm() < kApexRadiusM && F.pts[k].f.z() > apex_z) fps.push_back(k);
     if (fps.size() >= F.st.min_points)
-      F.out.components.push_back(F.make(Category::other, Beast::none, "baoding", "apex", fps, 0, 0.55 + 0.4 * clarity(fps.size(), F.st)));
+      F.out.components.push_back(F.make(Category::other, Beast::none, "baoding", "apex", fps, 0, slot_confidence(fps.size(), F.st)));
   }
   for (std::size_t ri = 0; ri < ridges.size(); ++ri) {
     std::vector<CorridorPoint> free;
@@ -317,7 +321,7 @@ void search_ridges(Finder& F) {
           continue;
         }
         FoundComponent fc = F.make(Category::wen_shou, Beast::none, "", fmt::format("main ridge {}u end", end == 0 ? "−" : "+"),
-                                   pick->fps, pick->height, 0.55 + 0.4 * clarity(pick->fps.size(), F.st));
+                                   pick->fps, pick->height, slot_confidence(pick->fps.size(), F.st));
         fc.ridge = int(ri);
         F.out.components.push_back(std::move(fc));
       }
@@ -325,7 +329,7 @@ void search_ridges(Finder& F) {
       assign_row(F, int(ri), r, bumps, crests[ri].a);
     } else if (!bumps.empty()) {  // gable ridge of a gable-and-hip: the chui shou at its foot
       FoundComponent fc = F.make(Category::chui_shou, Beast::none, "", fmt::format("gable ridge {} chui shou", ri),
-                                 bumps.front().fps, bumps.front().height, 0.55 + 0.4 * clarity(bumps.front().fps.size(), F.st));
+                                 bumps.front().fps, bumps.front().height, slot_confidence(bumps.front().fps.size(), F.st));
       fc.ridge = int(ri);
       F.out.components.push_back(std::move(fc));
     }
@@ -357,7 +361,7 @@ void search_corners(Finder& F) {
     }
     F.out.components.push_back(F.make(Category::tao_shou, Beast::none, "",
                                       fmt::format("{}eave corner {}u {}v", c.lower ? "lower " : "", sign_name(c.p.x()), sign_name(c.p.y())),
-                                      fps, 0, 0.55 + 0.4 * clarity(fps.size(), F.st), {c.p}));  // it hangs from the corner
+                                      fps, 0, slot_confidence(fps.size(), F.st), {c.p}));  // it hangs from the corner
   }
 }
 
@@ -392,7 +396,7 @@ void search_eaves(Finder& F) {
         if (n.t >= t0 - kTileEndInsideM && n.t <= t1 + kTileEndInsideM) fps.push_back(n.k);
       F.out.components.push_back(F.make(Category::other, Beast::none, "goutou",
                                         fmt::format("{}eave side {} tile end {}", e.lower ? "lower " : "", side_index, found++), fps, 0,
-                                        0.55 + 0.4 * clarity(below, F.st)));
+                                        slot_confidence(below, F.st)));
     };
     double t0 = 0, last = -1e300, out_most = 0;
     std::size_t below = 0;

@@ -75,7 +75,7 @@ Line outer_edge(const std::vector<Eigen::Vector3d>& pts, const Frame& f, int k, 
 // The upper eave of side k: sweeping inward from the outer edge, the first place the top rises
 // by min_step over everything outside it.
 Line upper_edge(const std::vector<Eigen::Vector3d>& pts, const Frame& f, int k, double along_half, double across_half,
-                const Line& outer, double min_step, std::size_t& strips_total) {
+                const Line& outer, double min_step) {
   const double reach = kSideShare * along_half;
   std::map<int, std::map<int, std::vector<std::pair<double, double>>>> bins;  // strip → bin → (w, z)
   for (const auto& p : pts) {
@@ -85,7 +85,7 @@ Line upper_edge(const std::vector<Eigen::Vector3d>& pts, const Frame& f, int k, 
     if (depth < -0.2 || depth > 0.5 * across_half) continue;
     bins[int(std::floor(tw.x() / kStripM))][int(std::floor(depth / kStepBinM))].push_back({tw.y(), p.z()});
   }
-  strips_total = bins.size();
+  const std::size_t strips_total = bins.size();
   std::vector<Eigen::Vector2d> s;
   for (const auto& [strip, by_depth] : bins) {
     double level = -std::numeric_limits<double>::infinity();
@@ -152,9 +152,8 @@ Footprint footprint(const TopSurface& top, const RoofRegion& region, double min_
   bool all = true;
   for (int k = 0; k < 4; ++k) {
     outer[k] = outer_edge(pts, f, k, k < 2 ? half.x() : half.y());
-    std::size_t strips = 0;
     if (outer[k].ok)
-      upper[k] = upper_edge(pts, f, k, k < 2 ? half.x() : half.y(), k < 2 ? half.y() : half.x(), outer[k], min_step, strips);
+      upper[k] = upper_edge(pts, f, k, k < 2 ? half.x() : half.y(), k < 2 ? half.y() : half.x(), outer[k], min_step);
     all = all && outer[k].ok && upper[k].ok && upper[k].offset < outer[k].offset - 0.3;
   }
   if (all) {

@@ -60,6 +60,7 @@ nlohmann::ordered_json fit_json(const RoofFit& fit) {
   for (std::size_t f = 0; f < fit.face_rms_m.size(); ++f)
     if (fit.face_points[f]) j["faces"].push_back({{"face", faces[f]}, {"points", fit.face_points[f]}, {"rms_m", fit.face_rms_m[f]}});
   j["ground_z"] = fit.ground_z;
+  j["top_points"] = fit.top_points;
   j["types_compared"] = nlohmann::json::array();
   for (const auto& t : fit.types)
     j["types_compared"].push_back({{"roof_type", t.roof_type}, {"criterion", t.criterion}, {"rms_m", t.rms_m}, {"parameters", t.parameters}});

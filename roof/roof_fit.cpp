@@ -366,12 +366,11 @@ RoofFit fit_roof(const Cloud& cloud, const RoofFitSettings& st) {
   }
   fit.model = cands[chosen].model;
   std::string note;
-  if (fit.model.form == RoofForm::gable)
-  {
+  if (fit.model.form == RoofForm::gable && st.roof_type.empty()) {
     std::vector<Eigen::Vector3d> all;  // every point, not only the top: the walls stand under the roof
     all.reserve(top.points.size());
     for (const auto& q : top.points) all.push_back(fit.model.to_frame(top.origin + q));
-    fit.model.roof_type = st.roof_type.empty() ? gable_subtype(fit.model, all, st, note) : st.roof_type;
+    fit.model.roof_type = gable_subtype(fit.model, all, st, note);
   }
   else if (!st.roof_type.empty())
     fit.model.roof_type = st.roof_type;

@@ -42,6 +42,9 @@ nlohmann::ordered_json outcome_to_json(const ComponentOutcome& c) {
   j["lod"] = c.lod;
   j["tried"] = c.tried;
   j["crop_points"] = c.crop_points;
+  if (c.refit_grade > 0)
+    j["refit"] = {{"grade", c.refit_grade}, {"first_status", to_string(c.first_status)},
+                  {"first_scale", {c.first_scale.x(), c.first_scale.y(), c.first_scale.z()}}};
   return j;
 }
 
@@ -69,6 +72,14 @@ ComponentOutcome outcome_from_json(const nlohmann::json& j, const std::string& w
     c.lod = j.at("lod").get<int>();
     c.tried = j.at("tried").get<std::vector<std::string>>();
     c.crop_points = j.at("crop_points").get<std::size_t>();
+    if (j.contains("refit")) {
+      const auto& r = j.at("refit");
+      c.refit_grade = r.at("grade").get<double>();
+      const auto first = parse_component_status(r.at("first_status").get<std::string>());
+      if (!first || !(c.refit_grade > 0)) throw DataError(where + ": malformed component row: bad refit record");
+      c.first_status = *first;
+      for (int k = 0; k < 3; ++k) c.first_scale(k) = r.at("first_scale").at(std::size_t(k)).get<double>();
+    }
     return c;
   } catch (const nlohmann::json::exception& e) {
     throw DataError(where + ": malformed component row: " + e.what());

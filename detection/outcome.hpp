@@ -46,6 +46,11 @@ struct ComponentOutcome {
   int lod = 0;                   // highest LoD whose tolerance the fit meets (placed only; 0 otherwise)
   std::vector<std::string> tried;  // codes registered, in order
   std::size_t crop_points = 0;   // scan points in the cropped region
+  // A refit at the building's size grade (scheduler/size_grade.hpp): the grade, and the first
+  // fit's status and scale (what the grade is estimated from, so that a replay estimates it alike).
+  double refit_grade = 0;        // 0: the first fit stands
+  ComponentStatus first_status = ComponentStatus::skipped;
+  Eigen::Vector3d first_scale = Eigen::Vector3d::Ones();
 };
 
 nlohmann::ordered_json outcome_to_json(const ComponentOutcome& c);

@@ -27,7 +27,7 @@ Verdict accept_fit(const FitQuality& q, const AcceptanceSettings& s) {
   if (q.coverage < s.min_coverage)
     return {FitStatus::rejected,
             fmt::format("scan supports only {:.0f}% of the template (need {:.0f}%)", 100 * q.coverage, 100 * s.min_coverage)};
-  if (q.scale_at_bound) return {FitStatus::rejected, "the per-axis scale is pinned at its bound"};
+  if (q.scale_at_bound && s.scale_bound_rejects) return {FitStatus::rejected, "the per-axis scale is pinned at its bound"};
   return {FitStatus::accepted, fmt::format("RMS {:.4f} m within {:.4f} m, coverage {:.0f}%", q.rms_m, s.tolerance_m,
                                            100 * q.coverage)};
 }

@@ -14,6 +14,7 @@ struct AcceptanceSettings {
   double tolerance_m = 0.02;   // LoD tolerance (LoD 300 = 0.02 m): the fit RMS must not exceed it
   double min_coverage = 0.15;  // fraction of the template surface with scan support within tolerance
   double min_inliers = 30;     // scan points supporting the fit
+  bool scale_bound_rejects = true;  // a scale pinned at its bound rejects (not when the bound is known, e.g. a size grade)
 };
 
 struct FitQuality {
@@ -33,7 +34,8 @@ struct Verdict {
   std::string reason;
 };
 
-// Accepted when rms ≤ tolerance, coverage ≥ min_coverage, enough inliers and no scale pinned at a bound.
+// Accepted when rms ≤ tolerance, coverage ≥ min_coverage, enough inliers and (unless the settings
+// say otherwise) no scale pinned at a bound.
 Verdict accept_fit(const FitQuality& q, const AcceptanceSettings& settings);
 
 }  // namespace jishou

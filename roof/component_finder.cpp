@@ -10,6 +10,8 @@
 
 #include <fmt/format.h>
 
+#include "engine/kdtree.hpp"
+
 namespace jishou {
 namespace {
 
@@ -22,10 +24,12 @@ constexpr double kCrestHuberM = 0.02;    // and its Huber threshold (m)
 constexpr int kCrestRounds = 5;
 constexpr double kTileEndRiseM = 0.1;    // a tile end's points reach this far over the eave line (m)
 constexpr double kTileEndInsideM = 0.03; // and this far inside it and beside its hanging part (m)
-constexpr double kApexRadiusM = 0.9;
+constexpr double kApexRadiusM = 0.9;     // the finial stands within this plan distance of the apex
+constexpr double kStrayLinkM = 0.1;      // a component's point with fewer than kStrayNeighbours others this near …
+constexpr std::size_t kStrayNeighbours = 2;  // … is a stray return (edges, mixed pixels): left out of its box
 constexpr double kBaseConfidence = 0.55;  // a filled slot is confident (≥ the rule's 0.5: its variants compete)
 constexpr double kClarityGain = 0.4;
-constexpr double kMainCrestShare = 0.3;  // main ridge crest: from the middle, this share in from each end     // the finial stands within this plan distance of the apex
+constexpr double kMainCrestShare = 0.3;  // main ridge crest: from the middle, this share in from each end
 constexpr double kChuiClearRatio = 0.6;  // an innermost bump lower than this share of the row is no chui shou
 
 struct FramePoint {
@@ -149,6 +153,22 @@ struct Finder {
   std::vector<bool> claimed;
   ComponentSearch out;
 
+  // The points of `fps` with at least kStrayNeighbours others within kStrayLinkM (all of them when
+  // that would leave too few).
+  std::vector<std::size_t> without_strays(const std::vector<std::size_t>& fps) const {
+    if (fps.size() <= kStrayNeighbours + 1) return fps;
+    std::vector<Eigen::Vector3f> xyz;
+    for (std::size_t k : fps) xyz.push_back(pts[k].f.cast<float>());
+    const KdTree tree(xyz);
+    std::vector<std::uint32_t> idx(kStrayNeighbours + 1);
+    std::vector<float> sq(kStrayNeighbours + 1);
+    std::vector<std::size_t> kept;
+    for (std::size_t i = 0; i < xyz.size(); ++i)
+      if (tree.knn_within(xyz[i], kStrayNeighbours + 1, float(kStrayLinkM), idx.data(), sq.data()) > kStrayNeighbours)
+        kept.push_back(fps[i]);
+    return kept.size() >= std::min<std::size_t>(fps.size(), st.min_points) ? kept : fps;
+  }
+
   // The component's box: the frame box of its points and of `extra` frame points (where it stands
   // on the ridge or hangs from the eave: the parts the search cut off), as a survey box.
   FoundComponent make(Category c, Beast b, const char* pinyin, std::string slot, const std::vector<std::size_t>& fps,
@@ -162,11 +182,11 @@ struct Finder {
     fc.height_m = height;
     fc.confidence = std::clamp(conf, 0.0, 1.0);
     Eigen::Vector3d flo = Eigen::Vector3d::Constant(1e300), fhi = -flo;
-    for (std::size_t k : fps) {
+    for (std::size_t k : without_strays(fps)) {
       flo = flo.cwiseMin(pts[k].f);
       fhi = fhi.cwiseMax(pts[k].f);
-      claimed[k] = true;
     }
+    for (std::size_t k : fps) claimed[k] = true;
     for (const auto& e : extra) flo = flo.cwiseMin(e), fhi = fhi.cwiseMax(e);
     fc.lo = Eigen::Vector3d::Constant(1e300);
     fc.hi = -fc.lo;

@@ -5,7 +5,12 @@
 
 #include "detection/image_file.hpp"
 #include "library/atomic_file.hpp"
+#include <oneapi/tbb/parallel_for.h>
+#include <oneapi/tbb/task_arena.h>
+
+#include "scheduler/component_fit.hpp"
 #include "scheduler/consistency.hpp"
+#include "scheduler/size_grade.hpp"
 #include "scheduler/outputs.hpp"
 #include "scheduler/photo_input.hpp"
 
@@ -31,14 +36,8 @@ Counts count(const std::vector<ComponentOutcome>& comps) {
   return c;
 }
 
-// The building's placements against each other; the ledger rows follow the changed verdicts.
-void apply_consistency(BuildingResult& b, const RunSettings& st, const Library& lib, TemplateStore& store,
-                       Ledger& ledger) {
-  const auto prior = [&](const std::string& code) {
-    const Entry* e = lib.find(code);
-    return e ? nominal_scale(*e, store.mesh(code)) : 1.0;
-  };
-  const std::vector<std::size_t> changed = check_consistency(b.components, lib, prior, st.consistency);
+// The ledger rows of `changed` components follow their new outcomes.
+void update_rows(const BuildingResult& b, const std::vector<std::size_t>& changed, Ledger& ledger) {
   if (changed.empty()) return;
   std::map<int, LedgerComponent> rows;
   for (auto& lc : ledger.components(b.plan.input.id)) rows[lc.index] = lc;
@@ -53,8 +52,48 @@ void apply_consistency(BuildingResult& b, const RunSettings& st, const Library& 
   }
 }
 
+ScalePrior nominal_prior(const Library& lib, TemplateStore& store) {
+  return [&lib, &store](const std::string& code) {
+    const Entry* e = lib.find(code);
+    return e ? nominal_scale(*e, store.mesh(code)) : 1.0;
+  };
+}
+
+// The building's size grade from its large components; the rows off it (or rejected) refitted at
+// it, in parallel, merged in detection order (none when `cancelled()` turned true meanwhile).
+SizeGrade apply_size_grade(BuildingResult& b, const RunSettings& st, const Library& lib, TemplateStore& store, Ledger& ledger,
+                           const std::function<bool()>& cancelled) {
+  if (!b.cloud) return {};
+  const ScalePrior prior = nominal_prior(lib, store);
+  const SizeGrade g = estimate_size_grade(b.components, lib, prior, st.size_grade);
+  const std::vector<std::size_t> todo = refit_candidates(b.components, g, prior, st.size_grade);
+  if (todo.empty()) return g;
+  const std::string no_error;
+  const LoadedBuilding lb{b.plan.input, b.cloud, no_error};
+  const FitPriors priors{g.grade, st.size_grade.refit_band};
+  std::vector<ComponentOutcome> refits(todo.size());
+  tbb::parallel_for(std::size_t(0), todo.size(), [&](std::size_t k) {
+    const ComponentOutcome& first = b.components[todo[k]];
+    const Detection& d = b.plan.detections[std::size_t(first.index)];
+    tbb::this_task_arena::isolate([&] { refits[k] = fit_component(lb, d, first.index, st, lib, store, priors); });
+  });
+  // A cancelled context may have cut the refits' parallel loops short: nothing of them is kept
+  // (finish_building then writes nothing; a resume refits again).
+  if (cancelled()) return g;
+  for (std::size_t k = 0; k < todo.size(); ++k)
+    b.components[todo[k]] = merge_refit(b.components[todo[k]], refits[k], g, prior, st.size_grade);
+  update_rows(b, todo, ledger);
+  return g;
+}
+
+// The building's placements against each other; the ledger rows follow the changed verdicts.
+void apply_consistency(BuildingResult& b, const RunSettings& st, const Library& lib, TemplateStore& store,
+                       Ledger& ledger) {
+  update_rows(b, check_consistency(b.components, lib, nominal_prior(lib, store), st.consistency), ledger);
+}
+
 nlohmann::ordered_json placements_json(const BuildingResult& b, const Library& lib, const MeshLookup& mesh,
-                                       const Eigen::Vector3d& offset, const fs::path& dir) {
+                                       const Eigen::Vector3d& offset, const SizeGrade& grade, const fs::path& dir) {
   const BuildingPlan& p = b.plan;
   nlohmann::ordered_json pj;
   pj["building"] = p.input.id;
@@ -65,6 +104,7 @@ nlohmann::ordered_json placements_json(const BuildingResult& b, const Library& l
   pj["status"] = to_string(b.load_error.empty() ? BuildingStatus::done : BuildingStatus::failed);
   if (!b.load_error.empty()) pj["error"] = b.load_error;
   pj["survey_offset"] = {offset.x(), offset.y(), offset.z()};
+  pj["size_grade"] = {{"grade", grade.grade > 0 ? nlohmann::json(grade.grade) : nlohmann::json(nullptr)}, {"members", grade.members}};
   pj["components"] = nlohmann::json::array();
   for (const auto& o : b.components) pj["components"].push_back(outcome_to_json(o));
   Eigen::Vector3d centre = offset;
@@ -90,8 +130,10 @@ std::optional<nlohmann::ordered_json> finish_building(BuildingResult& b, const R
   const Eigen::Vector3d offset =
       b.cloud ? Eigen::Vector3d(b.cloud->origin.array().round().matrix()) : Eigen::Vector3d::Zero();
   const MeshLookup mesh = [&](const std::string& code) -> const Mesh& { return store.mesh(code); };
+  const SizeGrade grade = apply_size_grade(b, st, lib, store, ledger, cancelled);
+  if (cancelled()) return std::nullopt;
   apply_consistency(b, st, lib, store, ledger);
-  const nlohmann::ordered_json pj = placements_json(b, lib, mesh, offset, dir);
+  const nlohmann::ordered_json pj = placements_json(b, lib, mesh, offset, grade, dir);
   std::vector<unsigned char> image;
   if (st.preview && b.cloud) image = render_preview(*b.cloud, b.components, mesh, kPreviewWidth, kPreviewHeight);
   // The rendering's parallel loops run in the graph's context: when it was cancelled meanwhile

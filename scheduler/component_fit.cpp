@@ -58,7 +58,8 @@ void check_proportions(const Entry& e, double max_change, RegistrationResult& r)
 // Registers one candidate code into the crop with the run's priors (nominal scale, z up, the
 // detection's region as location prior).
 RegistrationResult fit_code(const std::string& code, const Detection& d, const Cloud& crop, double scan_spacing,
-                            std::uint64_t seed, const RunSettings& st, const Library& lib, TemplateStore& store) {
+                            std::uint64_t seed, const RunSettings& st, const Library& lib, TemplateStore& store,
+                            const FitPriors& priors) {
   const Entry& e = *lib.find(code);
   const Mesh& m = store.mesh(code);
   RegistrationSettings rs;
@@ -70,6 +71,13 @@ RegistrationResult fit_code(const std::string& code, const Detection& d, const C
   rs.region_slack = st.centre_slack_fraction;
   rs.aniso_bound = aniso_bound_for(proportion_rule_for(e.category), rs.aniso_bound);
   rs.backend = store.backend();
+  const double nominal = rs.scale_prior;
+  if (priors.size_grade > 0) {  // the building's grade: a tight scale, per-axis within the same band
+    rs.scale_prior = nominal * priors.size_grade;
+    rs.scale.lo = 1 - priors.grade_band;
+    rs.scale.hi = 1 + priors.grade_band;
+    rs.aniso_bound = std::min(rs.aniso_bound, priors.grade_band);
+  }
   auto model = store.model(code, density_bucket(scan_spacing, rs.scale_prior), st.seed);
   RegistrationResult r = register_template(*model, crop, rs);
   if (r.status == FitStatus::accepted) check_proportions(e, st.max_proportion_change, r);
@@ -105,6 +113,21 @@ void take_rule_outcome(const RuleOutcome& ro, const std::map<std::string, Regist
       }
     }
     o.status = ro.tried.empty() ? ComponentStatus::skipped : ComponentStatus::rejected;
+    // Data too sparse for the LoD, not a wrong fit: no tried type got enough supporting points.
+    const double need = AcceptanceSettings{}.min_inliers;
+    std::size_t most = 0;
+    bool sparse = !ro.tried.empty();
+    for (const auto& code : ro.tried) {
+      const RegistrationResult& r = results.at(code);
+      sparse = sparse && r.has_pose && double(r.quality.inliers) < need;
+      most = std::max(most, r.quality.inliers);
+    }
+    if (sparse) {
+      o.status = ComponentStatus::skipped;
+      o.reason = fmt::format("too sparse for an LoD fit: at most {} scan points support any fit of the {} type(s) tried "
+                             "(need {:.0f}); {}",
+                             most, ro.tried.size(), need, ro.reason);
+    }
   }
   for (const auto& c : cands)
     if (c.code == o.code) o.confidence = c.confidence;
@@ -167,7 +190,7 @@ std::vector<Candidate> candidates_for(const Detection& d, const Library& lib, co
 }
 
 ComponentOutcome fit_component(const LoadedBuilding& b, const Detection& d, int index, const RunSettings& st,
-                               const Library& lib, TemplateStore& store) {
+                               const Library& lib, TemplateStore& store, const FitPriors& priors) {
   ComponentOutcome o;
   o.index = index;
   o.detection = d.id;
@@ -202,7 +225,7 @@ ComponentOutcome fit_component(const LoadedBuilding& b, const Detection& d, int 
   const double scan_spacing = median_spacing(crop, kSpacingQueries, seed);
   std::map<std::string, RegistrationResult> results;
   auto fit = [&](const std::string& code) -> TypeFit {
-    const RegistrationResult& r = results[code] = fit_code(code, d, crop, scan_spacing, seed, st, lib, store);
+    const RegistrationResult& r = results[code] = fit_code(code, d, crop, scan_spacing, seed, st, lib, store, priors);
     // Among passing types, the one whose template surface the scan supports best: a smaller
     // template sitting inside a bigger component has the lower RMS but leaves its own parts bare.
     return {{r.status, r.reason}, 1.0 - r.quality.coverage};

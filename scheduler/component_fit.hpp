@@ -35,8 +35,14 @@ struct LoadedBuilding {
   const std::string& load_error;
 };
 
+// What the building tells a fit beyond its crop.
+struct FitPriors {
+  double size_grade = 0;   // > 0: the scale held to nominal × this, within ×/÷ (1 ± grade_band)
+  double grade_band = 0.05;
+};
+
 // Fits detection `index` of the building (seeded by the run seed, building id and detection id).
 ComponentOutcome fit_component(const LoadedBuilding& b, const Detection& d, int index, const RunSettings& st,
-                               const Library& lib, TemplateStore& store);
+                               const Library& lib, TemplateStore& store, const FitPriors& priors = {});
 
 }  // namespace jishou

@@ -34,33 +34,78 @@ int lod_reached(double rms) {
   return best;
 }
 
-nlohmann::ordered_json ridge_check(const BuildingInput& b, const Library& lib, const std::vector<ComponentOutcome>& comps,
-                                   const Vector3d& centre) {
-  struct Item {
-    double dist;
-    Beast beast;
-  };
-  std::map<std::string, std::vector<Item>> ridges;
+namespace {
+constexpr double kRowLinkFactor = 2.5;  // zou shou closer than this × the median neighbour distance share a row …
+constexpr double kRowLinkMinM = 0.8;    // … and at least this close (m)
+
+// The placed zou shou in rows, one per ridge: single-linkage clusters in 3D (the upper and the
+// lower eave's rows of a double-eave roof lie apart in height), named by their plan azimuth from
+// the centre and their height.
+std::map<std::string, std::vector<std::pair<double, Beast>>> beast_rows(const Library& lib, const std::vector<ComponentOutcome>& comps,
+                                                                       const Vector3d& centre) {
+  std::vector<Vector3d> at;
+  std::vector<Beast> beast;
   for (const auto& c : comps) {
     if (c.status != ComponentStatus::placed) continue;
     const Entry* e = lib.find(c.code);
     if (!e || e->category != Category::zou_shou) continue;
-    const Vector3d p = c.T.topRightCorner<3, 1>() - centre;
-    const std::string q = fmt::format("{}x{}y", p.x() >= 0 ? '+' : '-', p.y() >= 0 ? '+' : '-');
-    ridges[q].push_back({p.head<2>().norm(), e->beast});
+    at.push_back(c.T.topRightCorner<3, 1>() - centre);
+    beast.push_back(e->beast);
   }
+  const std::size_t n = at.size();
+  std::vector<double> nn(n, std::numeric_limits<double>::infinity());
+  for (std::size_t i = 0; i < n; ++i)
+    for (std::size_t j = 0; j < n; ++j)
+      if (i != j) nn[i] = std::min(nn[i], (at[i] - at[j]).norm());
+  std::vector<double> sorted_nn(nn);
+  std::sort(sorted_nn.begin(), sorted_nn.end());
+  const double link = n > 1 ? std::max(kRowLinkMinM, kRowLinkFactor * sorted_nn[n / 2]) : kRowLinkMinM;
+  std::vector<int> row(n, -1);
+  int rows = 0;
+  for (std::size_t s = 0; s < n; ++s) {
+    if (row[s] >= 0) continue;
+    std::vector<std::size_t> stack{s};
+    row[s] = rows;
+    while (!stack.empty()) {
+      const std::size_t i = stack.back();
+      stack.pop_back();
+      for (std::size_t j = 0; j < n; ++j)
+        if (row[j] < 0 && (at[i] - at[j]).norm() <= link) row[j] = rows, stack.push_back(j);
+    }
+    ++rows;
+  }
+  std::map<std::string, std::vector<std::pair<double, Beast>>> out;
+  for (int r = 0; r < rows; ++r) {
+    Vector3d mean = Vector3d::Zero();
+    int k = 0;
+    for (std::size_t i = 0; i < n; ++i)
+      if (row[i] == r) mean += at[i], ++k;
+    mean /= double(k);
+    const double az = std::fmod(std::atan2(mean.y(), mean.x()) * 180 / M_PI + 360, 360);
+    const std::string name = fmt::format("azimuth {:03.0f}° height {:+.1f} m", az, mean.z());
+    for (std::size_t i = 0; i < n; ++i)
+      if (row[i] == r) out[name].push_back({at[i].head<2>().norm(), beast[i]});
+  }
+  return out;
+}
+}  // namespace
+
+// The ridge-row rule over each row of placed zou shou (beast_rows), outer end first.
+nlohmann::ordered_json ridge_check(const BuildingInput& b, const Library& lib, const std::vector<ComponentOutcome>& comps,
+                                   const Vector3d& centre) {
+  auto ridges = beast_rows(lib, comps, centre);
   nlohmann::ordered_json out;
   out["rule"] = "immortal first, then the row order; odd count ≤ 9 behind the immortal (10 only on DH)";
   out["grade"] = b.grade;
   out["ridges"] = nlohmann::json::array();
   nlohmann::json anomalies = nlohmann::json::array();
   for (auto& [q, items] : ridges) {
-    std::sort(items.begin(), items.end(), [](const Item& x, const Item& y) { return x.dist > y.dist; });
+    std::sort(items.begin(), items.end(), [](const auto& x, const auto& y) { return x.first > y.first; });
     std::vector<Beast> row;
     nlohmann::json names = nlohmann::json::array();
     for (const auto& it : items) {
-      row.push_back(it.beast);
-      names.push_back(std::string(to_string(it.beast)));
+      row.push_back(it.second);
+      names.push_back(std::string(to_string(it.second)));
     }
     RuleCheck rc = check_ridge_row(b.roof_type, row);
     const int behind = int(row.size()) - (!row.empty() && row[0] == Beast::immortal ? 1 : 0);

@@ -22,8 +22,9 @@ namespace jishou {
 int lod_reached(double rms_m);
 
 
-// Ridge-rule check: zou shou grouped into ridges by quadrant around `centre` (plan), ordered
-// from the outer end inwards, checked with check_ridge_row and against the building's grade.
+// Ridge-rule check: the placed zou shou in rows (3D single linkage: one row per ridge, the upper
+// and lower eaves apart, any heading on the site), each ordered from the outer end (farthest from
+// `centre` in plan) inwards, checked with check_ridge_row and against the building's grade.
 nlohmann::ordered_json ridge_check(const BuildingInput& b, const Library& lib, const std::vector<ComponentOutcome>& comps,
                                    const Eigen::Vector3d& centre);
 

@@ -24,6 +24,7 @@
 #include "scheduler/building_input.hpp"
 #include "scheduler/cloud_detections.hpp"
 #include "scheduler/consistency.hpp"
+#include "scheduler/size_grade.hpp"
 #include "scheduler/ridge_infill.hpp"
 
 namespace jishou {
@@ -48,6 +49,7 @@ struct RunSettings {
   double centre_slack_fraction = 0.25;  // the fit's centre must stay in the region grown by this × its largest extent
   ConfidenceRuleSettings rule;
   RidgeInfillSettings ridge_infill;  // zou shou the detector missed, inferred from the ridge row rule
+  SizeGradeSettings size_grade;      // one size grade per building: rejected or off-grade fits refitted at it
   ConsistencySettings consistency;   // a building's placements checked against each other (support, size)
   BackendKind backend = BackendKind::cpu;  // FPFH, matching and scoring: cpu, opencl or automatic
   DetectSource detect = DetectSource::automatic;  // where detections come from (scheduler/cloud_detections.hpp)

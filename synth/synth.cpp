@@ -18,6 +18,8 @@
 #include "library/codes.hpp"
 #include "library/error.hpp"
 #include "library/random.hpp"
+#include "synth/scene_mesh.hpp"
+#include "synth/survey.hpp"
 #include "synth/synth_photos.hpp"
 
 namespace jishou {
@@ -25,74 +27,29 @@ namespace fs = std::filesystem;
 using Eigen::Vector2d;
 using Eigen::Vector3d;
 
+using namespace synth_detail;
+
 namespace {
 
 constexpr double kPi = 3.14159265358979323846;
+constexpr double kSizeGradeLo = 0.85, kSizeGradeHi = 1.25;  // the drawn size grade's range
+constexpr double kComplexPitch = 80;  // building centres of a complex on this grid (m)
+constexpr double kGroundReach = 20;   // the ground plane reaches this far past the building (m)
+constexpr double kMinSpacing = 0.01, kMaxSpacing = 0.1;     // the uav survey's spacing range (m)
 
-// ---- mesh building ------------------------------------------------------------------------------
-
-struct SceneMesh {
-  Mesh mesh;  // building-local frame: centre of the footprint at the origin, ground z = 0
-  std::uint32_t add_vertex(const Vector3d& p) {
-    mesh.vertices.push_back(p.cast<float>());
-    return std::uint32_t(mesh.vertices.size() - 1);
-  }
-  void tri(std::uint32_t a, std::uint32_t b, std::uint32_t c) { mesh.faces.push_back({a, b, c}); }
-};
-
-// A triangle split into k×k sub-triangles (edges ≤ max_edge), each vertex displaced along the
-// plane normal by a sinusoid across `tile_dir` (rows of cover tiles).
-void add_tiled_triangle(SceneMesh& s, const Vector3d& a, const Vector3d& b, const Vector3d& c, const Vector3d& tile_dir,
-                        double amplitude, double period, double max_edge = 0.25) {
-  const double longest = std::max({(b - a).norm(), (c - b).norm(), (a - c).norm()});
-  const int k = std::max(1, int(std::ceil(longest / max_edge)));
-  Vector3d n = (b - a).cross(c - a);
-  if (n.norm() < 1e-12) return;
-  n.normalize();
-  std::vector<std::uint32_t> idx;  // row i (0..k), column j (0..k-i)
-  std::vector<int> row_start;
-  for (int i = 0; i <= k; ++i) {
-    row_start.push_back(int(idx.size()));
-    for (int j = 0; j <= k - i; ++j) {
-      const double u = double(i) / k, v = double(j) / k;
-      Vector3d p = a + u * (b - a) + v * (c - a);
-      p += n * (amplitude * std::sin(2 * kPi * p.dot(tile_dir) / period));
-      idx.push_back(s.add_vertex(p));
-    }
-  }
-  auto at = [&](int i, int j) { return idx[std::size_t(row_start[std::size_t(i)] + j)]; };
-  for (int i = 0; i < k; ++i)
-    for (int j = 0; j < k - i; ++j) {
-      s.tri(at(i, j), at(i + 1, j), at(i, j + 1));
-      if (j + 1 < k - i) s.tri(at(i + 1, j), at(i + 1, j + 1), at(i, j + 1));
-    }
-}
-
-// A convex planar polygon as a tiled fan; tiles run down the slope (sinusoid across the fall line).
-void add_slope(SceneMesh& s, const std::vector<Vector3d>& poly, double amplitude = 0.02, double period = 0.3) {
-  Vector3d n = Vector3d::Zero();
-  for (std::size_t i = 1; i + 1 < poly.size(); ++i) n += (poly[i] - poly[0]).cross(poly[i + 1] - poly[0]);
-  Vector3d across = Vector3d::UnitZ().cross(n);  // horizontal, along the eave
-  if (across.norm() < 1e-9) across = Vector3d::UnitX();
-  across.normalize();
-  for (std::size_t i = 1; i + 1 < poly.size(); ++i)
-    add_tiled_triangle(s, poly[0], poly[i], poly[i + 1], across, amplitude, period);
-}
-
-void add_box(SceneMesh& s, const Eigen::Matrix3d& R, const Vector3d& t, const Vector3d& lo, const Vector3d& hi) {
-  std::uint32_t v[8];
-  for (int i = 0; i < 8; ++i)
-    v[i] = s.add_vertex(R * Vector3d((i & 1) ? hi.x() : lo.x(), (i & 2) ? hi.y() : lo.y(), (i & 4) ? hi.z() : lo.z()) + t);
-  const int f[12][3] = {{0, 2, 1}, {1, 2, 3}, {4, 5, 6}, {5, 7, 6}, {0, 1, 4}, {1, 5, 4},
-                        {2, 6, 3}, {3, 6, 7}, {0, 4, 2}, {2, 4, 6}, {1, 3, 5}, {3, 7, 5}};
-  for (const auto& q : f) s.tri(v[q[0]], v[q[1]], v[q[2]]);
-}
-
-void add_mesh(SceneMesh& s, const Mesh& m, const Eigen::Matrix4d& T) {
-  const auto base = std::uint32_t(s.mesh.vertices.size());
-  for (std::size_t i = 0; i < m.vertices.size(); ++i)
-    s.mesh.vertices.push_back((T.topLeftCorner<3, 3>() * m.vertex(i) + T.topRightCorner<3, 1>()).cast<float>());
-  for (const auto& f : m.faces) s.mesh.faces.push_back({base + f[0], base + f[1], base + f[2]});
+SurveySettings survey_settings(const SynthSettings& st) {
+  SurveySettings s;
+  s.seed = st.seed;
+  if (st.survey == "close") s.kind = SurveyKind::close;
+  else if (st.survey != "uav") throw UsageError(fmt::format("synth: unknown survey '{}' (uav or close)", st.survey));
+  if (!(st.survey_spacing >= kMinSpacing && st.survey_spacing <= kMaxSpacing))
+    throw UsageError(fmt::format("synth: survey spacing {} m is outside {}..{} m", st.survey_spacing, kMinSpacing, kMaxSpacing));
+  s.spacing = st.survey_spacing;
+  if (!std::isnan(st.site_yaw_deg) && !std::isfinite(st.site_yaw_deg))
+    throw UsageError("synth: the site heading must be a finite number of degrees");
+  if (!(st.size_grade == 0 || (st.size_grade >= 0.5 && st.size_grade <= 2.0)))
+    throw UsageError(fmt::format("synth: size grade {} is outside 0.5..2", st.size_grade));
+  return s;
 }
 
 // ---- roof geometry --------------------------------------------------------------------------------
@@ -116,17 +73,44 @@ struct Corner {
   Vector3d p, outward;  // eave corner, horizontal outward diagonal
 };
 
+// One eave's roof between its eave height and its top: the concave 举架 profile (the slope sags
+// by sag·t(1−t) of its rise at the height fraction t) and the upturned corners 起翘 (lifted by
+// `upturn` at the eave corners, fading over `reach` in plan and up the slope).
+struct Band {
+  double z_eave = 0, z_top = 0;  // m
+  double sag = 0;                // fraction of the rise
+  Vector2d half = Vector2d::Zero();  // eave rectangle half sizes (m)
+  double upturn = 0, reach = 1;  // m
+};
+
 struct Roof {
   std::vector<std::vector<Vector3d>> slopes;
   std::vector<Ridge> ridges;
   std::vector<int> beast_ridges;   // ridges that carry immortal + zou shou + chui shou (a = outer end)
   std::vector<int> gable_ridges;   // gable-and-hip: chui shou only, near their lower end a
   int main_ridge = -1;             // wen shou at both ends
+  double wen_shou_length = 0;      // the main ridge's solid stops this far from its ends (set with the wen shou)
   std::vector<Eave> eaves;
   std::vector<Corner> corners;     // tao shou on the corner beams
   std::optional<Vector3d> apex;    // pyramids: bao ding
   std::vector<std::pair<Vector3d, Vector3d>> walls;  // boxes (lo, hi)
+  std::vector<Band> bands;         // lower eave first on double-eave roofs
+  double band_split = 0;           // heights below belong to bands[0] when there are two
   Vector3d extent = Vector3d::Zero();  // footprint half-sizes and top height
+
+  // The roof's deformation of a point of the straight-sloped geometry (built first, then bent).
+  Vector3d deform(const Vector3d& p) const {
+    if (bands.empty()) return p;
+    const Band& b = (bands.size() > 1 && p.z() < band_split) ? bands.front() : bands.back();
+    const double rise = b.z_top - b.z_eave, t = std::clamp((p.z() - b.z_eave) / rise, 0.0, 1.0);
+    double dz = -b.sag * rise * t * (1 - t);
+    if (b.upturn > 0) {
+      const double rho = (p.head<2>().cwiseAbs() - b.half).norm();
+      const double w = std::max(0.0, 1 - rho / b.reach);
+      dz += b.upturn * w * w * (1 - t) * (1 - t);
+    }
+    return p + Vector3d(0, 0, dz);
+  }
 };
 
 struct Dims {
@@ -229,7 +213,8 @@ void gable_roof(Roof& r, const Dims& d, double overhang) {
   r.extent = Vector3d(x, y, Hr);
 }
 
-// The lower skirt of a double-eave roof: from the lower eave rectangle up to the upper walls.
+// The lower skirt of a double-eave roof: from the lower eave rectangle up to the upper walls; its
+// corner ridges carry beast rows too.
 void lower_skirt(Roof& r, const Dims& lower, double inset) {
   const double x = lower.L / 2, y = lower.D / 2, z = lower.He;
   const double xi = x - inset, yi = y - inset, zi = z + inset * std::tan(lower.pitch);
@@ -238,39 +223,54 @@ void lower_skirt(Roof& r, const Dims& lower, double inset) {
   r.slopes.push_back({{x, -y, z}, {x, y, z}, {xi, yi, zi}, {xi, -yi, zi}});
   r.slopes.push_back({{-x, y, z}, {-x, -y, z}, {-xi, -yi, zi}, {-xi, yi, zi}});
   for (int sx : {-1, 1})
-    for (int sy : {-1, 1}) r.ridges.push_back({{sx * x, sy * y, z}, {sx * xi, sy * yi, zi}, 0.25, 0.25});
+    for (int sy : {-1, 1}) {
+      r.beast_ridges.push_back(int(r.ridges.size()));
+      r.ridges.push_back({{sx * x, sy * y, z}, {sx * xi, sy * yi, zi}, 0.3, 0.35});
+    }
 }
 
-struct RoofPlan {
-  Roof roof;
-  double top = 0;
-};
+// The deformation of one eave's roof: sag from the 举架 sequence, corner lift on roofs with corners.
+Band band_of(const Dims& d, double z_top, bool corners, CounterRng& rng) {
+  Band b;
+  b.z_eave = d.He;
+  b.z_top = z_top;
+  b.sag = 0.22 + 0.16 * rng.uniform();
+  b.half = Vector2d(d.L / 2, d.D / 2);
+  b.upturn = corners ? 0.15 + 0.25 * rng.uniform() : 0.0;
+  b.reach = 0.45 * std::min(d.L, d.D) / 2;
+  return b;
+}
 
-Roof build_roof(const std::string& type, int grade, CounterRng& rng) {
+// The roof of a type at size grade S (component scale): long enough for the beast rows.
+Roof build_roof(const std::string& type, int grade, double S, CounterRng& rng) {
   Roof r;
   const bool dbl = type[0] == 'D';
   const char form = type[1];  // H hip, G gable-and-hip (DG), A gable-and-hip (SA), P pyramid, O G F gables
   const bool hip_form = form == 'H', gh_form = (type == "DG" || type == "SA"), pyr = form == 'P';
-  // Sizes: long enough for the beast row (slot pitch ~0.45 m) plus the chui shou.
-  // Beast-ridge length needed by the row, and the half depth that gives it for this roof form.
-  const double row = 0.42 * (grade + 1) + 2.0;
+  // Beast-ridge length needed by the row (slot pitch ~0.42 m at grade 1, plus the chui shou),
+  // and the half depth that gives it for this roof form.
+  const double row = S * (0.42 * (grade + 1) + 2.0);
   const double half = gh_form ? row / 0.62 : (hip_form || pyr) ? row / 1.3 : row * 0.95;
-  double D = std::max(8.0, 2 * half + (dbl ? 2.4 : 0.0)) + 1.5 * rng.uniform();
+  double D = std::max(8.0, 2 * half) + 1.5 * rng.uniform();
   double L = pyr ? D : D * (1.6 + 0.3 * rng.uniform());
   const double pitch = (28 + 6 * rng.uniform()) * kPi / 180;
   const double ov = 1.2;  // eave overhang over the walls
   double He = 4.5 + rng.uniform();
+  const bool gable = !hip_form && !gh_form && !pyr;
+  double wx = L / 2 - ov, wy = D / 2 - ov;
   if (dbl) {
-    const double inset = 2.4;
-    Dims lower{L, D, He, pitch * 0.8};
+    const double lower_pitch = pitch * 0.8;
+    const double inset = std::max(2.4, row / std::sqrt(2 + std::pow(std::tan(lower_pitch), 2)) + 0.3);
+    const Dims lower{L + 2 * (inset - ov), D + 2 * (inset - ov), He, lower_pitch};
     lower_skirt(r, lower, inset);
     add_eaves_of(r, lower, false, 1);
     add_corners_of(r, lower);
     const double zi = He + inset * std::tan(lower.pitch);
-    L -= 2 * (inset - ov);
-    D -= 2 * (inset - ov);
     const double He2 = zi + 2.2;
-    r.walls.push_back({Vector3d(-L / 2 + ov, -D / 2 + ov, zi - 0.5), Vector3d(L / 2 - ov, D / 2 - ov, He2)});
+    r.walls.push_back({Vector3d(-wx, -wy, zi - 0.5), Vector3d(wx, wy, He2)});
+    r.bands.push_back(band_of(lower, zi, true, rng));
+    r.band_split = 0.5 * (zi + He2);
+    wx = lower.L / 2 - ov, wy = lower.D / 2 - ov;
     He = He2;
   }
   const Dims up{L, D, He, pitch};
@@ -278,10 +278,9 @@ Roof build_roof(const std::string& type, int grade, CounterRng& rng) {
   else if (gh_form) gable_hip_roof(r, up);
   else if (pyr) pyramid_roof(r, up);
   else gable_roof(r, up, form == 'O' ? 0.5 : 0.0);
-  const bool gable = !hip_form && !gh_form && !pyr;
+  r.bands.push_back(band_of(up, r.extent.z(), !gable, rng));
   add_eaves_of(r, up, gable, gable ? 2 : 1);
   if (!gable) add_corners_of(r, up);
-  const double wx = (dbl ? L + 2 * (2.4 - ov) : L) / 2 - ov, wy = (dbl ? D + 2 * (2.4 - ov) : D) / 2 - ov;
   r.walls.push_back({Vector3d(-wx, -wy, 0), Vector3d(wx, wy, dbl ? r.corners.front().p.z() + 0.3 : He)});
   if (dbl) r.extent.head<2>() = Vector2d(wx + ov, wy + ov);
   return r;
@@ -328,7 +327,9 @@ struct Placed {
   double size;              // largest extent after scaling
   bool eave = false;        // sits at the eave (seen from outside and below)
   Vector3d outward = Vector3d::UnitX();
-  std::uint32_t face_begin = 0, face_end = 0;  // its faces in the scene mesh
+  Vector3d anchor = Vector3d::Zero();  // the roof point it follows when the roof is bent
+  std::uint32_t face_begin = 0, face_end = 0;      // its faces in the scene mesh
+  std::uint32_t vertex_begin = 0, vertex_end = 0;  // and its vertices
 };
 
 struct TemplateCache {
@@ -339,20 +340,25 @@ struct TemplateCache {
     if (it == meshes.end()) it = meshes.emplace(e.code, load_mesh(lib, e)).first;
     return it->second;
   }
+  Vector3d extent(const Entry& e) {
+    const auto [lo, hi] = get(e).local_bounds();
+    return (hi - lo).cast<double>();
+  }
 };
 
-Eigen::Matrix4d pose(double yaw, const Vector3d& s, const Vector3d& t) {
-  Eigen::Matrix4d T = Eigen::Matrix4d::Identity();
-  T.topLeftCorner<3, 3>() = Eigen::AngleAxisd(yaw, Vector3d::UnitZ()).toRotationMatrix() * s.asDiagonal();
-  T.topRightCorner<3, 1>() = t;
-  return T;
+Eigen::Matrix3d rot_z(double yaw) { return Eigen::AngleAxisd(yaw, Vector3d::UnitZ()).toRotationMatrix(); }
+
+// Per-component size within the building's one size grade S: the common scale within ±2 % of S,
+// the width and thickness ±2 % against the height (inside the proportion rules).
+Vector3d vary_size(double S, CounterRng& rng) {
+  const double c = S * (0.98 + 0.04 * rng.uniform());
+  return Vector3d(c * (0.98 + 0.04 * rng.uniform()), c * (0.98 + 0.04 * rng.uniform()), c);
 }
 
-// Per-component size variation within the proportion rules: common scale ±8 %, the width and
-// thickness ±3 % against the height (inside kProportionTolerance around the template's ratio).
-Vector3d vary_size(CounterRng& rng) {
-  const double c = 0.92 + 0.16 * rng.uniform();
-  return Vector3d(c * (0.97 + 0.06 * rng.uniform()), c * (0.97 + 0.06 * rng.uniform()), c);
+// Settling: a tilt of 0.1–0.8° about a random horizontal axis.
+Eigen::Matrix3d settle(CounterRng& rng) {
+  const double axis = 2 * kPi * rng.uniform(), angle = (0.1 + 0.7 * rng.uniform()) * kPi / 180;
+  return Eigen::AngleAxisd(angle, Vector3d(std::cos(axis), std::sin(axis), 0)).toRotationMatrix();
 }
 
 }  // namespace
@@ -375,184 +381,200 @@ SynthSettings gate_of_supreme_harmony() {
 }
 
 // The roof's own geometry: slopes (tiled), ridge solids, walls and columns.
-SceneMesh roof_scene(const Roof& roof) {
+
+namespace {
+
+constexpr double kWenShouSeat = 0.12;   // the seat block a wen shou stands on at the ridge end (m)
+constexpr double kWenShouBite = 0.2;    // the main ridge runs this fraction of a wen shou's length into its mouth
+constexpr double kWenShouMouth = 0.42;  // the main ridge's height as a fraction of the wen shou's (its mouth)
+
+const Entry& wen_shou_of(const Library& lib, const std::string& rt, std::uint64_t pick) {
+  return choose(lib, Category::wen_shou, Beast::none, nullptr, rt, pick);
+}
+
+// The main ridge sized to its wen shou: as high as its mouth, its solid stopping in the mouths.
+void fit_main_ridge(Roof& roof, const Vector3d& wen_shou_extent) {
+  if (roof.main_ridge < 0) return;
+  roof.wen_shou_length = wen_shou_extent.x();
+  roof.ridges[std::size_t(roof.main_ridge)].height = kWenShouMouth * wen_shou_extent.z();
+}
+
+struct WallRange {
+  std::uint32_t begin = 0, end = 0;  // the walls' vertices (rigid when the roof is bent)
+};
+
+// The roof's own geometry: slopes (tiled), ridge solids (the main ridge between the wen shou's
+// mouths, on seats under them), walls.
+SceneMesh roof_scene(const Roof& roof, WallRange& walls) {
   SceneMesh scene;
   for (const auto& p : roof.slopes) add_slope(scene, p);
-  for (const auto& r : roof.ridges) {
-    const Vector3d d = (r.b - r.a).normalized(), z = r.up(), y = z.cross(d);
-    Eigen::Matrix3d R;
-    R << d, y, z;
-    add_box(scene, R, r.a, Vector3d(-0.05, -r.width / 2, -0.3), Vector3d(r.length() + 0.05, r.width / 2, r.height));
+  for (std::size_t i = 0; i < roof.ridges.size(); ++i) {
+    const Ridge& r = roof.ridges[i];
+    const Vector3d d = (r.b - r.a).normalized();
+    if (int(i) == roof.main_ridge && roof.wen_shou_length > 0) {
+      const double into = 0.05 + (1 - kWenShouBite) * roof.wen_shou_length;
+      add_ridge_solid(scene, r.a + d * into, r.b - d * into, r.up(), r.width, 0.3, r.height);
+      add_ridge_solid(scene, r.a - d * 0.05, r.a + d * into, r.up(), r.width, 0.3, kWenShouSeat);
+      add_ridge_solid(scene, r.b - d * into, r.b + d * 0.05, r.up(), r.width, 0.3, kWenShouSeat);
+    } else {
+      add_ridge_solid(scene, r.a - d * 0.05, r.b + d * 0.05, r.up(), r.width, 0.3, r.height);
+    }
   }
+  walls.begin = scene.vertex_count();
   for (const auto& [lo, hi] : roof.walls) add_box(scene, Eigen::Matrix3d::Identity(), Vector3d::Zero(), lo, hi);
-
+  walls.end = scene.vertex_count();
   return scene;
 }
 
-// The decorative components by the library's rules: wen shou at the main-ridge ends, the zou shou
-// row and chui shou on every beast ridge, chui shou on the gable ridges, tao shou under the eave
-// corners, tile ends along the eaves. Each is added to the scene; `pick` chooses the variants.
-std::vector<Placed> place_components(const Library& lib, const SynthSettings& st, const Roof& roof, SceneMesh& scene,
-                                     CounterRng& rng, std::uint64_t pick) {
+// The decorative components by the library's rules and the notes on real roofs: wen shou at the
+// main-ridge ends facing the ridge centre, the ridge in their mouths; the zou shou row and chui
+// shou on every beast ridge (both eaves of a double-eave roof); chui shou on the gable ridges; tao
+// shou on the corner beams, pitched up with them; tile ends along the eaves. One size grade S;
+// every component settled by a small tilt. Each is added to the scene; `pick` chooses variants.
+std::vector<Placed> place_components(const Library& lib, const SynthSettings& st, const Roof& roof, double S,
+                                     SceneMesh& scene, CounterRng& rng, std::uint64_t pick) {
   TemplateCache cache{lib, {}};
   std::vector<Placed> comps;
-  auto place = [&](const Entry& e, double yaw, const Vector3d& base, bool eave, const Vector3d& outward) {
-    const Mesh& m = cache.get(e);
-    const Vector3d s = vary_size(rng);
-    const Eigen::Matrix4d T = pose(yaw, s, base);
-    const auto [mlo, mhi] = m.local_bounds();
-    Vector3d lo = Vector3d::Constant(1e300), hi = -lo;
-    for (int i = 0; i < 8; ++i) {
-      const Vector3d c((i & 1) ? mhi.x() : mlo.x(), (i & 2) ? mhi.y() : mlo.y(), (i & 4) ? mhi.z() : mlo.z());
-      const Vector3d w = T.topLeftCorner<3, 3>() * (c + m.origin) + T.topRightCorner<3, 1>();
-      lo = lo.cwiseMin(w);
-      hi = hi.cwiseMax(w);
-    }
-    const auto f0 = std::uint32_t(scene.mesh.faces.size());
-    add_mesh(scene, m, T);
-    comps.push_back({&e, T, lo, hi, (hi - lo).maxCoeff(), eave, outward, f0, std::uint32_t(scene.mesh.faces.size())});
+  // R: the template's rotation (before its scale); base: where its origin goes.
+  auto place = [&](const Entry& e, const Eigen::Matrix3d& R, const Vector3d& base, bool eave, const Vector3d& outward,
+                   const Vector3d& anchor) {
+    Eigen::Matrix4d T = Eigen::Matrix4d::Identity();
+    T.topLeftCorner<3, 3>() = settle(rng) * R * vary_size(S, rng).asDiagonal();
+    T.topRightCorner<3, 1>() = base;
+    Placed p{&e, T, Vector3d::Zero(), Vector3d::Zero(), 0.0, eave, outward, anchor};
+    p.face_begin = std::uint32_t(scene.mesh.faces.size());
+    p.vertex_begin = scene.vertex_count();
+    add_mesh(scene, cache.get(e), T);
+    p.face_end = std::uint32_t(scene.mesh.faces.size());
+    p.vertex_end = scene.vertex_count();
+    comps.push_back(p);
   };
-  auto extent_x = [&](const Entry& e) {
-    const auto [lo, hi] = cache.get(e).local_bounds();
-    return double(hi.x() - lo.x());
-  };
+  auto len_of = [&](const Entry& e) { return S * cache.extent(e).x(); };
   auto yaw_of = [](const Vector3d& v) { return std::atan2(v.y(), v.x()); };
   // A component standing on a ridge at s metres from its end a, facing towards a; on a sloping
   // ridge it sits on a level seat block so that its whole base rests on the ridge.
   auto on_ridge = [&](const Ridge& r, const Entry& e, double s) {
     const Vector3d c = r.top(s);
     const Vector3d d = (r.b - r.a).normalized();
-    const double half = 0.5 * extent_x(e) * 1.1;
+    const double half = 0.5 * len_of(e) * 1.1;
     const double rise = std::abs(d.z()) / std::max(0.2, d.head<2>().norm()) * half;
     const Vector3d base = c + Vector3d(0, 0, rise + 0.01);
-    const Vector3d face = Vector3d(-d.x(), -d.y(), 0);
-    const double yaw = yaw_of(face);
-    if (rise > 0.005) {
-      const Eigen::Matrix3d R = Eigen::AngleAxisd(yaw, Vector3d::UnitZ()).toRotationMatrix();
-      add_box(scene, R, base, Vector3d(-half - 0.02, -0.1, -2 * rise - 0.08), Vector3d(half + 0.02, 0.1, 0));
-    }
-    place(e, yaw, base, false, face.normalized());
+    const Vector3d face = Vector3d(-d.x(), -d.y(), 0).normalized();
+    const Eigen::Matrix3d R = rot_z(yaw_of(face));
+    if (rise > 0.005) add_box(scene, R, base, Vector3d(-half - 0.02, -0.1, -2 * rise - 0.08), Vector3d(half + 0.02, 0.1, 0));
+    place(e, R, base, false, face, r.a + d * s);
   };
   const std::string& rt = st.roof_type;
   if (roof.main_ridge >= 0) {
     const Ridge& mr = roof.ridges[std::size_t(roof.main_ridge)];
-    const Entry& ws = choose(lib, Category::wen_shou, Beast::none, nullptr, rt, pick);
-    const double half = 0.5 * extent_x(ws);
-    const Vector3d d = (mr.b - mr.a).normalized();
-    place(ws, yaw_of(d), mr.top(half + 0.05), false, -d);                 // at a, facing the ridge centre
-    place(ws, yaw_of(-d), mr.top(mr.length() - half - 0.05), false, d);   // at b
+    const Entry& ws = wen_shou_of(lib, rt, pick);
+    const double half = 0.5 * len_of(ws);
+    const Vector3d d = (mr.b - mr.a).normalized(), seat(0, 0, kWenShouSeat);
+    const Vector3d at_a = mr.a + d * (0.05 + half) + seat, at_b = mr.b - d * (0.05 + half) + seat;
+    place(ws, rot_z(yaw_of(-d)), at_a, false, -d, at_a);  // head (template −x) towards the centre
+    place(ws, rot_z(yaw_of(d)), at_b, false, d, at_b);
   }
-  if (roof.apex) place(choose(lib, Category::other, Beast::none, "baoding", rt, pick), 0.0, *roof.apex, false, Vector3d::UnitX());
+  if (roof.apex) place(choose(lib, Category::other, Beast::none, "baoding", rt, pick), Eigen::Matrix3d::Identity(), *roof.apex, false,
+                       Vector3d::UnitX(), *roof.apex);
   const Entry& cs = choose(lib, Category::chui_shou, Beast::none, nullptr, rt, pick);
   std::vector<const Entry*> row;
   for (int i = 0; i <= st.grade; ++i) row.push_back(&choose(lib, Category::zou_shou, ridge_row_order()[std::size_t(i)].beast, nullptr, rt, pick));
   for (int ri : roof.beast_ridges) {
     const Ridge& r = roof.ridges[std::size_t(ri)];
-    double s = 0.45;
+    double s = 0.45 * S;
     for (const Entry* e : row) {
-      const double len = extent_x(*e);
+      const double len = len_of(*e);
       on_ridge(r, *e, s + len / 2);
-      s += len + 0.24;
+      s += len + 0.24 * S;
     }
-    const double len = extent_x(cs);
-    if (s + 0.1 + len > r.length() - 0.2)
+    const double len = len_of(cs);
+    if (s + 0.1 * S + len > r.length() - 0.2)
       throw UsageError(fmt::format("synth: the ridge ({:.1f} m) is too short for grade {}", r.length(), st.grade));
-    on_ridge(r, cs, s + 0.1 + len / 2);
+    on_ridge(r, cs, s + 0.1 * S + len / 2);
   }
-  for (int ri : roof.gable_ridges) {
-    const Ridge& r = roof.ridges[std::size_t(ri)];
-    on_ridge(r, cs, 0.35 + extent_x(cs) / 2);
-  }
+  for (int ri : roof.gable_ridges) on_ridge(roof.ridges[std::size_t(ri)], cs, 0.35 * S + len_of(cs) / 2);
   if (!roof.corners.empty()) {
     const Entry& ts = choose(lib, Category::tao_shou, Beast::none, nullptr, rt, pick);
-    const auto [tlo, thi] = cache.get(ts).local_bounds();
-    const double len = extent_x(ts), h = double(thi.z() - tlo.z());
+    const double len = len_of(ts), h = S * cache.extent(ts).z();
     for (const Corner& c : roof.corners) {
-      const double zc = c.p.z() - 0.15 - 0.5 * h;
-      const double yaw = yaw_of(c.outward);
-      const Eigen::Matrix3d R = Eigen::AngleAxisd(yaw, Vector3d::UnitZ()).toRotationMatrix();
-      add_box(scene, R, Vector3d(c.p.x(), c.p.y(), zc), Vector3d(-1.6, -0.11, -0.12), Vector3d(0.05, 0.11, 0.12));
-      place(ts, yaw, Vector3d(c.p.x(), c.p.y(), zc - 0.5 * h) + c.outward * (0.5 * len), true, c.outward);
+      const double pitch = (4 + 6 * rng.uniform()) * kPi / 180;  // nose up with the corner beam
+      const Eigen::Matrix3d R = rot_z(yaw_of(c.outward)) * Eigen::AngleAxisd(-pitch, Vector3d::UnitY()).toRotationMatrix();
+      const Vector3d pivot(c.p.x(), c.p.y(), c.p.z() - 0.15 * S - 0.5 * h);
+      add_box(scene, R, pivot, Vector3d(-1.6, -0.11 * S, -0.12 * S), Vector3d(0.05, 0.11 * S, 0.12 * S));
+      place(ts, R, pivot + R * Vector3d(0.5 * len, 0, -0.5 * h), true, c.outward, c.p);
     }
   }
   if (st.tile_ends) {
     const Entry& gt = choose(lib, Category::other, Beast::none, "goutou", rt, pick);
-    const auto [glo, ghi] = cache.get(gt).local_bounds();
+    const double len = len_of(gt), h = S * cache.extent(gt).z();
     for (const Eave& e : roof.eaves) {
       const Vector3d m = 0.5 * (e.a + e.b);
-      place(gt, yaw_of(e.outward), m + e.outward * (0.5 * extent_x(gt)) - Vector3d(0, 0, 0.6 * double(ghi.z() - glo.z())),
-            true, e.outward);
+      place(gt, rot_z(yaw_of(e.outward)), m + e.outward * (0.5 * len) - Vector3d(0, 0, 0.6 * h), true, e.outward, m);
     }
   }
-
   return comps;
 }
 
-struct SurveyResult {
-  Cloud cloud;
-  std::vector<std::pair<Vector3d, double>> fp_sites;  // where the simulated detector's false positives sit
-};
+// The exact building-local box and size of a placed component, from its vertices in the scene.
+void refresh_bounds(Placed& p, const SceneMesh& scene) {
+  Vector3d lo = Vector3d::Constant(1e300), hi = -lo;
+  for (std::uint32_t v = p.vertex_begin; v < p.vertex_end; ++v) {
+    const Vector3d x = scene.mesh.vertices[v].cast<double>();
+    lo = lo.cwiseMin(x), hi = hi.cwiseMax(x);
+  }
+  p.lo = lo, p.hi = hi, p.size = (hi - lo).maxCoeff();
+}
 
-// The survey: a UAV flight, ground views and close views of every component and of the false
-// positives' sites, ray cast with Embree, noise added; full survey coordinates at `origin`.
-SurveyResult survey_building(const SynthSettings& st, const Roof& roof, const SceneMesh& scene,
-                             const std::vector<Placed>& comps, const Vector3d& origin, CounterRng& rng) {
-  auto yaw_of = [](const Vector3d& v) { return std::atan2(v.y(), v.x()); };
-  EmbreeScene embree(scene.mesh, st.id);
-  std::vector<Ray> rays;
-  std::uint64_t view_index = 0;
-  // Rays from `eye` over a disc of `radius` around `target`, `spacing` apart at the target.
-  auto view = [&](const Vector3d& eye, const Vector3d& target, double radius, double spacing) {
-    CounterRng vr(st.seed, 0x1000000 + view_index++);
-    const Vector3d f = target - eye;
-    Vector3d u = f.cross(Vector3d::UnitZ());
-    if (u.norm() < 1e-6) u = Vector3d::UnitX();
-    u.normalize();
-    const Vector3d v = u.cross(f.normalized());
-    const int g = std::max(2, int(std::ceil(2 * radius / spacing)));
-    for (int i = 0; i < g; ++i)
-      for (int j = 0; j < g; ++j) {
-        const double a = -radius + (i + vr.uniform()) * 2 * radius / g, b = -radius + (j + vr.uniform()) * 2 * radius / g;
-        if (a * a + b * b > radius * radius) continue;
-        Ray ray;
-        ray.origin = eye.cast<float>();
-        ray.direction = (f + a * u + b * v).cast<float>();
-        ray.tnear = 0.05f;
-        rays.push_back(ray);
-      }
-  };
-  const Vector3d ext = roof.extent;
-  const double radius_all = ext.head<2>().norm() + 1.0;
-  for (int k = 0; k < 4; ++k) {  // UAV overview flight: four oblique passes
-    const double az = kPi / 4 + k * kPi / 2;
-    view(Vector3d(0.6 * ext.x() * std::cos(az) * 2, 0.6 * ext.y() * std::sin(az) * 2, ext.z() + 22),
-         Vector3d(0, 0, 0.7 * ext.z()), radius_all, 0.16);
+// Bends the straight-sloped roof (举架 sag, corner lift): roof vertices move with the deformation,
+// walls stay, each component moves rigidly with its anchor.
+void bend_roof(SceneMesh& scene, const Roof& roof, std::vector<Placed>& comps, const WallRange& walls) {
+  std::vector<char> rigid(scene.mesh.vertices.size(), 0);
+  std::fill(rigid.begin() + walls.begin, rigid.begin() + walls.end, 1);
+  for (const Placed& p : comps) std::fill(rigid.begin() + p.vertex_begin, rigid.begin() + p.vertex_end, 1);
+  for (std::size_t v = 0; v < rigid.size(); ++v)
+    if (!rigid[v]) scene.mesh.vertices[v] = roof.deform(scene.mesh.vertices[v].cast<double>()).cast<float>();
+  for (Placed& p : comps) {
+    const Vector3d shift = roof.deform(p.anchor) - p.anchor;
+    for (std::uint32_t v = p.vertex_begin; v < p.vertex_end; ++v) scene.mesh.vertices[v] += shift.cast<float>();
+    p.T.topRightCorner<3, 1>() += shift;
+    p.anchor += shift;
   }
-  for (int k = 0; k < 4; ++k) {  // ground views
-    const double az = k * kPi / 2;
-    const Vector3d gd(std::cos(az), std::sin(az), 0);
-    view(Vector3d(gd.x() * (ext.x() + 18), gd.y() * (ext.y() + 18), 1.6), Vector3d(0, 0, 0.6 * ext.z()),
-         radius_all * 0.8, 0.22);
+}
+
+// The paved ground about the building (z = 0), a square of half size `half`.
+void add_ground(SceneMesh& scene, double half) {
+  const std::uint32_t a = scene.add_vertex({-half, -half, 0}), b = scene.add_vertex({half, -half, 0});
+  const std::uint32_t c = scene.add_vertex({half, half, 0}), d = scene.add_vertex({-half, half, 0});
+  scene.tri(a, b, c);
+  scene.tri(a, c, d);
+}
+
+// Clutter of an old roof's surroundings: trees near the building, grass tufts on the tiles.
+void add_vegetation(SceneMesh& scene, const Roof& roof, CounterRng& rng) {
+  const int trees = int(rng.below(4));
+  for (int k = 0; k < trees; ++k) {
+    const double az = 2 * kPi * rng.uniform(), gap = 3 + 5 * rng.uniform();
+    const Vector3d dir(std::cos(az), std::sin(az), 0);
+    const double reach = std::min(roof.extent.x() / std::max(1e-9, std::abs(dir.x())), roof.extent.y() / std::max(1e-9, std::abs(dir.y())));
+    add_tree(scene, dir * (reach + gap), 6 + 6 * rng.uniform(), 2 + 1.5 * rng.uniform(), rng);
   }
-  // Close views of every component (ridge flight lines and eave passes): density falls with range.
-  auto close_views = [&](const Vector3d& centre, double size, bool eave, const Vector3d& outward) {
-    const double spacing = std::clamp(size * st.point_spacing, 0.006, 0.04);
-    const double radius = 0.6 * size + 0.15;
-    const double az0 = yaw_of(outward);
-    // Ridge components: flight lines on both sides of the ridge, looking across it (a view along
-    // the ridge would see mostly the neighbours); eave components: passes outside the eave.
-    const double azs[3] = {eave ? az0 - 1.0 : az0 + kPi / 2, eave ? az0 + 1.0 : az0 - kPi / 2, eave ? az0 : az0 + kPi / 2 + 0.6};
-    const double els[3] = {eave ? 0.25 : 0.6, eave ? -0.2 : 0.6, eave ? 0.05 : 1.1};
-    for (int k = 0; k < 3; ++k) {
-      const double dist = 4.0 + 3.0 * rng.uniform();
-      const Vector3d vd(std::cos(els[k]) * std::cos(azs[k]), std::cos(els[k]) * std::sin(azs[k]), std::sin(els[k]));
-      view(centre + dist * vd, centre, radius, spacing);
+  const int tufts = 3 + int(rng.below(6));
+  for (int k = 0; k < tufts; ++k) {
+    const auto& poly = roof.slopes[std::size_t(rng.below(roof.slopes.size()))];
+    Vector3d p = Vector3d::Zero();
+    double wsum = 0;
+    for (const Vector3d& v : poly) {
+      const double w = rng.uniform() + 0.05;
+      p += w * v, wsum += w;
     }
-  };
-  for (const Placed& p : comps) close_views(0.5 * (p.lo + p.hi), p.size, p.eave, p.outward);
-  // False-positive sites: bare ridge stretches and slope centres, as a detector might flag them.
-  SurveyResult out;
-  std::vector<std::pair<Vector3d, double>>& fp_sites = out.fp_sites;
+    add_tuft(scene, roof.deform(p / wsum), 0.15 + 0.25 * rng.uniform(), rng);
+  }
+}
+
+// The detector's false-positive sites (bare ridge stretches and slope centres, as a detector might
+// flag them), building-local.
+std::vector<std::pair<Vector3d, double>> false_positive_sites(const SynthSettings& st, const Roof& roof, CounterRng& rng) {
+  std::vector<std::pair<Vector3d, double>> sites;
   for (int k = 0; k < st.false_positives; ++k) {
     Vector3d c;
     if (k % 2 == 0 && roof.main_ridge >= 0) {
@@ -564,25 +586,27 @@ SurveyResult survey_building(const SynthSettings& st, const Roof& roof, const Sc
       for (const auto& p : sl) c += p;
       c /= double(sl.size());
     }
-    const double size = 0.25 + 0.2 * rng.uniform();
-    fp_sites.emplace_back(c, size);
-    close_views(c, size, false, Vector3d::UnitX());
+    sites.emplace_back(roof.deform(c), 0.25 + 0.2 * rng.uniform());
   }
-  std::vector<RayHit> hits(rays.size());
-  embree.intersect(rays, hits);
-  Cloud& cloud = out.cloud;
-  cloud.origin = origin;
-  CounterRng noise(st.seed, 0xA015E);
-  for (std::size_t i = 0; i < rays.size(); ++i) {
-    if (!hits[i].hit) continue;
-    const Eigen::Vector3f p = rays[i].origin + hits[i].t * rays[i].direction;
-    const Eigen::Vector3d n(0.003 * noise.normal(), 0.003 * noise.normal(), 0.003 * noise.normal());
-    cloud.points.push_back(p + n.cast<float>());
-  }
-  if (cloud.points.empty()) throw UsageError("synth: the virtual survey saw nothing");
-
-  return out;
+  return sites;
 }
+
+// The building turned on the site by `yaw` about its centre: scene, components and sites.
+void turn_on_site(double yaw, SceneMesh& scene, std::vector<Placed>& comps, std::vector<std::pair<Vector3d, double>>& sites) {
+  const Eigen::Matrix3d R = rot_z(yaw);
+  const Eigen::Matrix3f Rf = R.cast<float>();
+  for (auto& v : scene.mesh.vertices) v = Rf * v;
+  for (Placed& p : comps) {
+    p.T.topLeftCorner<3, 3>() = R * p.T.topLeftCorner<3, 3>();
+    p.T.topRightCorner<3, 1>() = R * p.T.topRightCorner<3, 1>();
+    p.outward = R * p.outward;
+    p.anchor = R * p.anchor;
+    refresh_bounds(p, scene);
+  }
+  for (auto& s : sites) s.first = R * s.first;
+}
+
+}  // namespace
 
 struct SimulatedDetector {
   nlohmann::ordered_json truth, detections;
@@ -674,18 +698,43 @@ SynthReport synth_building(const Library& lib, const SynthSettings& st, const fs
     const RuleCheck rc = check_ridge_count(st.roof_type, st.grade);
     if (!rc.ok) throw UsageError(fmt::format("synth: grade {}: {}", st.grade, rc.reasons.front()));
   }
+  const SurveySettings survey = survey_settings(st);
   // One random stream through every stage, in this order (the outputs depend on it).
   CounterRng rng(st.seed, 0x5E7A);
-  const Roof roof = build_roof(st.roof_type, st.grade, rng);
-  SceneMesh scene = roof_scene(roof);
+  const double S = st.size_grade > 0 ? st.size_grade : kSizeGradeLo + (kSizeGradeHi - kSizeGradeLo) * rng.uniform();
+  const double yaw_deg = std::isnan(st.site_yaw_deg) ? 360 * rng.uniform() : st.site_yaw_deg;
+  Roof roof = build_roof(st.roof_type, st.grade, S, rng);
   const std::uint64_t pick = rng.next_u64();
-  const std::vector<Placed> comps = place_components(lib, st, roof, scene, rng, pick);
+  if (roof.main_ridge >= 0) fit_main_ridge(roof, S * TemplateCache{lib, {}}.extent(wen_shou_of(lib, st.roof_type, pick)));
+  WallRange walls;
+  SceneMesh scene = roof_scene(roof, walls);
+  std::vector<Placed> comps = place_components(lib, st, roof, S, scene, rng, pick);
+  bend_roof(scene, roof, comps, walls);
+  std::vector<std::pair<Vector3d, double>> fp_sites = false_positive_sites(st, roof, rng);
+  const std::uint32_t built = scene.vertex_count();
+  add_ground(scene, roof.extent.head<2>().norm() + kGroundReach);
+  if (st.clutter) add_vegetation(scene, roof, rng);
+  turn_on_site(yaw_deg * kPi / 180, scene, comps, fp_sites);
   const Vector3d origin = st.offset + Vector3d(st.position.x(), st.position.y(), 0);
-  const SurveyResult survey = survey_building(st, roof, scene, comps, origin, rng);
-  SimulatedDetector sim = simulate_detector(lib, st, comps, survey.fp_sites, origin, rng, pick);
+  SiteBox site{Vector3d::Constant(1e300), Vector3d::Constant(-1e300), roof.bands.front().z_eave, yaw_deg * kPi / 180,
+               roof.extent.head<2>()};
+  for (std::uint32_t v = 0; v < built; ++v) {
+    site.lo = site.lo.cwiseMin(scene.mesh.vertices[v].cast<double>());
+    site.hi = site.hi.cwiseMax(scene.mesh.vertices[v].cast<double>());
+  }
+  std::vector<CloseTarget> targets;
+  for (const Placed& p : comps) targets.push_back({0.5 * (p.lo + p.hi), p.size, p.eave, p.outward});
+  for (const auto& [c, size] : fp_sites) targets.push_back({c, size, false, Vector3d::UnitX()});
+  const Cloud cloud = survey_scene(scene.mesh, st.id, site, targets, survey, origin);
+  SimulatedDetector sim = simulate_detector(lib, st, comps, fp_sites, origin, rng, pick);
   nlohmann::ordered_json& truth = sim.truth;
   const nlohmann::ordered_json& det = sim.detections;
-  const Cloud& cloud = survey.cloud;
+  truth["size_grade"] = S;
+  truth["site_yaw_deg"] = yaw_deg;
+  truth["survey"] = {{"kind", st.survey}, {"spacing_m", st.survey == "uav" ? st.survey_spacing : 0.0}, {"clutter", st.clutter}};
+  truth["roof_shape"] = nlohmann::json::array();
+  for (const Band& b : roof.bands)
+    truth["roof_shape"].push_back({{"eave_z", b.z_eave}, {"top_z", b.z_top}, {"sag", b.sag}, {"upturn_m", b.upturn}});
   const std::string& rt = st.roof_type;
   fs::create_directories(dir);
   SynthPhotoReport photos;
@@ -706,7 +755,8 @@ SynthReport synth_building(const Library& lib, const SynthSettings& st, const fs
     ps.low_confidence_rate = st.low_confidence_rate;
     ps.wrong_class_rate = st.wrong_class_rate;
     ps.false_positives = st.false_positives;
-    photos = write_synth_photos(scene.mesh, pc, origin, roof.extent, ps, dir);
+    const Vector3d extent(std::max(-site.lo.x(), site.hi.x()), std::max(-site.lo.y(), site.hi.y()), site.hi.z());
+    photos = write_synth_photos(scene.mesh, pc, origin, extent, ps, dir);
     truth["image_boxes"] = photos.box_truth;
   }
   write_cloud_ply(dir / "scan.ply", cloud);
@@ -746,6 +796,8 @@ ComplexReport synth_complex(const Library& lib, int n, std::uint64_t seed, const
   for (std::size_t i = 0; i + 1 < order.size(); ++i) std::swap(order[i], order[i + rng.below(order.size() - i)]);
   std::string list;
   const int cols = int(std::ceil(std::sqrt(double(n))));
+  // The site's axis off the survey grid; halls stand along it or across it (side halls).
+  const double site_yaw = std::isnan(base.site_yaw_deg) ? 90 * rng.uniform() : base.site_yaw_deg;
   for (int b = 0; b < n; ++b) {
     SynthSettings s = base;
     s.roof_type = types[std::size_t(order[std::size_t(b) % order.size()])].code;
@@ -754,7 +806,8 @@ ComplexReport synth_complex(const Library& lib, int n, std::uint64_t seed, const
     s.seed = mix64(seed * 1000003 + std::uint64_t(b));
     s.id = fmt::format("b{:03d}_{}", b + 1, s.roof_type);
     s.name = fmt::format("hall {} ({})", b + 1, types[std::size_t(order[std::size_t(b) % order.size()])].english);
-    s.position = Vector2d(70.0 * (b % cols), 70.0 * (b / cols));
+    s.position = Vector2d(kComplexPitch * (b % cols), kComplexPitch * (b / cols));
+    s.site_yaw_deg = site_yaw + 90.0 * double(rng.below(2));
     rep.buildings.push_back(synth_building(lib, s, dir / s.id));
     list += fmt::format("  \"{}\",\n", s.id);
   }

@@ -1,12 +1,15 @@
-// Synthetic surveys (`jishou synth`): a complete roof of one of the nine roof types from
-// parametric ridges and tiled slopes, decorative components from a template library placed by the
-// library's rules, surveyed with Embree (UAV flight + close oblique and ground views: occlusion,
-// 3 mm noise, density falling with range, survey offset), written as a building folder with
-// truth.json and detector-like detections. Deterministic for a seed at any thread count.
+// Synthetic surveys (`jishou synth`): a complete roof of one of the nine roof types — concave 举架
+// slopes, upturned corners, ridge solids, tile rolls — with decorative components from a template
+// library placed by the library's rules in one size grade (wen shou biting the main ridge, tao shou
+// pitched with the corner beams, beast rows on both eaves, settling tilts), trees and grass about
+// it, standing rotated on the site; surveyed with Embree like a real survey (synth/survey.hpp) and
+// written as a building folder with truth.json and detector-like detections. Deterministic for a
+// seed at any thread count.
 #pragma once
 #include <Eigen/Core>
 #include <cstdint>
 #include <filesystem>
+#include <limits>
 #include <string>
 
 #include "library/catalogue.hpp"
@@ -22,7 +25,12 @@ struct SynthSettings {
   Eigen::Vector3d offset{500000.0, 4400000.0, 50.0};  // survey offset of the site (m)
   Eigen::Vector2d position = Eigen::Vector2d::Zero();   // building centre on the site (m)
   bool tile_ends = true;           // round tile ends along the eaves (two per eave side)
-  double point_spacing = 1.0 / 22; // close views: target spacing as a fraction of the component size
+  std::string survey = "uav";      // uav: flight lines + ground stations (density set by the survey);
+                                   // close: also three close views of every component (denser than any survey)
+  double survey_spacing = 0.03;    // uav: mean point spacing on a level roof (m), 0.02–0.06
+  double size_grade = 0;           // the building's one component scale (样); 0: drawn from the seed in [0.85, 1.25]
+  double site_yaw_deg = std::numeric_limits<double>::quiet_NaN();  // heading on the survey grid; NaN: drawn
+  bool clutter = true;             // trees about the building and grass tufts on the tiles
   // Detector simulation (fractions of the true components; false positives per building).
   double miss_rate = 0.02, low_confidence_rate = 0.12, wrong_class_rate = 0.06;
   int false_positives = 2;

@@ -3,7 +3,7 @@ find_package(GTest REQUIRED)
 include(GoogleTest)
 # test_support.cpp once for all test executables (run_cli needs the CLI's path, shared_dir ../shared).
 add_library(jishou_test_support STATIC test_support.cpp)
-target_link_libraries(jishou_test_support PUBLIC jishou_fixtures GTest::gtest)
+target_link_libraries(jishou_test_support PUBLIC jishou_fixtures jishou::synth GTest::gtest)
 target_compile_definitions(jishou_test_support PRIVATE
   JISHOU_SHARED_DIR="${PROJECT_SOURCE_DIR}/../shared"
   JISHOU_CLI="$<TARGET_FILE:jishou>")

@@ -439,7 +439,8 @@ TEST(RidgeRule, AZouShouTheDetectorMissedIsInferredAndPlaced) {
   // where the truth has it; without, it is missed. Nothing else changes.
   TempDir t;
   const fs::path b = t / "hall";
-  const auto s = run_cli("synth --roof-type SA --grade 3 --seed 5 --no-tile-ends --false-positives 0 --perfect-detector --id hall --out '" +
+  // The dense survey: this tests the ridge rule, not what sparse data allows.
+  const auto s = run_cli("synth --roof-type SA --grade 3 --seed 5 --survey close --no-tile-ends --false-positives 0 --perfect-detector --id hall --out '" +
                          b.string() + "' --json");
   ASSERT_EQ(s.exit_code, 0) << s.err;
   const Library lib = starter_library();
@@ -478,19 +479,21 @@ TEST(RidgeRule, AZouShouTheDetectorMissedIsInferredAndPlaced) {
   EXPECT_EQ(pw["accuracy"]["false_placements"], 0);
 }
 
-TEST(Synth, PresetHas58ComponentsAndRules) {
+TEST(Synth, PresetHas94ComponentsAndRules) {
   TempDir t;
   const auto r = run_cli("synth --preset taihemen --out '" + (t / "g").string() + "' --json");
   ASSERT_EQ(r.exit_code, 0) << r.err;
   const auto truth = nlohmann::json::parse(read_file(t / "g" / "truth.json"));
-  ASSERT_EQ(truth["components"].size(), 58u);
+  // Double eave: 8 beast ridges (4 per eave) × (immortal + 7 beasts + chui shou) + 4 gable-ridge
+  // chui shou + 2 wen shou + 8 tao shou + 8 tile ends (4 lower eave sides, 4 upper) = 94.
+  ASSERT_EQ(truth["components"].size(), 94u);
   std::map<std::string, int> by_class;
   for (const auto& c : truth["components"]) ++by_class[c["class"].get<std::string>()];
   EXPECT_EQ(by_class["wenshou"], 2);
-  EXPECT_EQ(by_class["xianren"], 4);  // the immortal on each of the four beast ridges
-  EXPECT_EQ(by_class["xiayu"], 4);    // the seventh beast, the last of a seven-beast row
+  EXPECT_EQ(by_class["xianren"], 8);  // the immortal on each of the eight beast ridges, both eaves
+  EXPECT_EQ(by_class["xiayu"], 8);    // the seventh beast, the last of a seven-beast row
   EXPECT_EQ(by_class["xiezhi"], 0);   // the eighth is not there
-  EXPECT_EQ(by_class["chuishou"], 8);
+  EXPECT_EQ(by_class["chuishou"], 12);
   EXPECT_EQ(by_class["taoshou"], 8);  // both eaves
   const auto bt = load_building(t / "g");
   EXPECT_EQ(bt.roof_type, "DG");

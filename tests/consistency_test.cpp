@@ -6,21 +6,14 @@
 #include <gtest/gtest.h>
 
 #include "synth/starter_library.hpp"
+#include "test_support.hpp"
 
 using namespace jishou;
 
 namespace {
 
-const Library& starter() {
-  static const Library lib = starter_library();
-  return lib;
-}
-
-std::string first_code(Category c) {
-  for (const auto& e : starter().entries)
-    if (e.category == c) return e.code;
-  return "";
-}
+using test::first_code;
+using test::starter;
 
 ComponentOutcome placed(const std::string& code, double coverage, double scale, int index) {
   ComponentOutcome o;

@@ -18,10 +18,7 @@
 using namespace jishou;
 
 namespace {
-const Library& starter() {
-  static const Library lib = starter_library();
-  return lib;
-}
+using test::starter;
 BenchCase make_case(const std::string& code, bool offset, std::uint64_t seed) {
   const Entry* e = starter().find(code);
   EXPECT_NE(e, nullptr) << code;

@@ -7,16 +7,14 @@
 
 #include "library/catalogue.hpp"
 #include "synth/starter_library.hpp"
+#include "test_support.hpp"
 
 using namespace jishou;
 using Eigen::Vector3d;
 
 namespace {
 
-const Library& starter() {
-  static const Library lib = starter_library();
-  return lib;
-}
+using test::starter;
 
 std::string label_at(int k) {
   for (const auto& c : detector_classes())

@@ -1,6 +1,7 @@
 #include "tests/test_support.hpp"
 
 #include "tests/fixtures.hpp"
+#include "synth/starter_library.hpp"
 
 #include <sys/wait.h>
 #include <unistd.h>
@@ -10,6 +11,18 @@
 #include <fstream>
 
 namespace jishou::test {
+
+const Library& starter() {
+  static const Library lib = starter_library();
+  return lib;
+}
+
+std::string first_code(Category c) {
+  for (const auto& e : starter().entries)
+    if (e.category == c) return e.code;
+  return "";
+}
+
 namespace fs = std::filesystem;
 
 TempDir::TempDir() {

@@ -4,7 +4,13 @@
 #include <optional>
 #include <string>
 
+#include "library/catalogue.hpp"
+
 namespace jishou::test {
+
+// The starter library (generated once per test executable) and the first code of a category in it.
+const Library& starter();
+std::string first_code(Category c);
 
 // A fresh empty folder under the system temp dir, removed when the object dies.
 class TempDir {

@@ -96,9 +96,10 @@ void run_demo(const DemoOptions& o) {
                            summary["rejected"].get<int>(), summary["skipped"].get<int>(),
                            summary["seconds"].get<double>());
   if (summary.contains("accuracy"))
-    std::cout << fmt::format("truth    {} of {} placed within LoD 300, {} false placements\n",
+    std::cout << fmt::format("truth    {} of {} placed within LoD 300, {} placed more than 2 cm off, {} false placements\n",
                              summary["accuracy"]["placed_within_lod300"].get<int>(),
                              summary["accuracy"]["truth_components"].get<int>(),
+                             summary["accuracy"]["misplaced"].get<int>(),
                              summary["accuracy"]["false_placements"].get<int>());
   std::cout << fmt::format("outputs  {}/taihemen/{{placements.json, roof.glb, preview.png}}, ledger {}/ledger.sqlite\n",
                            run.out.string(), run.out.string());

@@ -3,6 +3,7 @@
 #include <oneapi/tbb/task_arena.h>
 
 #include <iostream>
+#include <limits>
 #include <nlohmann/json.hpp>
 
 #include "library/cpus.hpp"
@@ -15,7 +16,9 @@ namespace jishou::cli {
 namespace {
 
 struct SynthOptions {
-  std::string out, library, roof_type = "DG", preset, id;
+  std::string out, library, roof_type = "DG", preset, id, survey = "uav";
+  double spacing = 0.03, size_grade = 0, site_yaw = std::numeric_limits<double>::quiet_NaN();
+  bool no_clutter = false;
   int grade = -1, complex = 0, threads = 0, false_positives = 2;
   std::uint64_t seed = 1;
   bool no_tile_ends = false, json = false, perfect = false, photos = false;
@@ -41,6 +44,11 @@ void run(const SynthOptions& o) {
   s.tile_ends = !o.no_tile_ends;
   s.false_positives = o.false_positives;
   s.photos = o.photos;
+  s.survey = o.survey;
+  s.survey_spacing = o.spacing;
+  s.size_grade = o.size_grade;
+  s.site_yaw_deg = o.site_yaw;
+  s.clutter = !o.no_clutter;
   if (o.perfect) s.miss_rate = s.low_confidence_rate = s.wrong_class_rate = 0;
   tbb::task_arena arena(o.threads > 0 ? o.threads : granted_cpus());
   nlohmann::json out;
@@ -81,6 +89,16 @@ void setup(CLI::App& app, int&) {
   complex->excludes(roof)->excludes(grade)->excludes(id);
   sub->add_option("--library", o->library, "Library folder (default: the starter library)");
   sub->add_option("--false-positives", o->false_positives, "False detections per building")->check(CLI::Range(0, 50));
+  sub->add_option("--survey", o->survey,
+                  "uav: flight lines and ground stations like a real survey (default); close: also three close views of "
+                  "every component (denser than any survey)")->check(CLI::IsMember({"uav", "close"}));
+  sub->add_option("--spacing", o->spacing, "uav survey: mean point spacing on a level roof in metres (default 0.03)")
+      ->check(CLI::Range(0.01, 0.1));
+  sub->add_option("--size-grade", o->size_grade, "The building's component scale (样), 0.5..2 (default: drawn in 0.85..1.25)")
+      ->check(CLI::Range(0.5, 2.0));
+  sub->add_option("--site-yaw", o->site_yaw, "The building's heading on the survey grid in degrees (default: drawn)")
+      ->check(CLI::Range(-360.0, 360.0));
+  sub->add_flag("--no-clutter", o->no_clutter, "Leave out the trees and the grass on the tiles");
   sub->add_flag("--no-tile-ends", o->no_tile_ends, "Leave out the round tile ends along the eaves");
   sub->add_flag("--photos", o->photos, "Also render photos with COLMAP poses and image boxes (the run then uses them)");
   sub->add_flag("--perfect-detector", o->perfect, "No misses, low confidences or wrong classes (false positives stay)");

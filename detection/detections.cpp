@@ -91,7 +91,7 @@ std::vector<Detection> read_detections(const fs::path& file) {
     const std::string where = fmt::format("detection {}", i);
     if (!d.is_object()) throw DataError(file, where + ": must be an object");
     static const std::set<std::string> known = {"id", "code", "class", "confidence", "alternatives",
-                                                "box", "sphere", "image_box"};
+                                                "box", "sphere", "image_box", "facing"};
     for (const auto& [k, v] : d.items()) {
       (void)v;
       if (!known.count(k)) throw DataError(file, fmt::format("{}: unknown key '{}'", where, k));
@@ -146,6 +146,12 @@ std::vector<Detection> read_detections(const fs::path& file) {
       if (!r.is_number() || !(r.get<double>() > 0 && r.get<double>() <= 25))
         throw DataError(file, where + ": sphere radius must be a number in (0, 25] m");
       det.region.radius = r.get<double>();
+    }
+    if (d.contains("facing")) {
+      Eigen::Vector3d f = vec3(d["facing"], where + " facing", file);
+      f.z() = 0;
+      if (!(f.norm() > 1e-6)) throw DataError(file, where + ": 'facing' must have a horizontal part");
+      det.facing = f.normalized();
     }
     out.push_back(std::move(det));
     ++i;

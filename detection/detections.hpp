@@ -4,6 +4,7 @@
 #pragma once
 #include <Eigen/Core>
 #include <filesystem>
+#include <optional>
 #include <string>
 #include <utility>
 #include <vector>
@@ -35,6 +36,9 @@ struct Detection {
   };
   std::vector<Alternative> alternatives;
   Region region;
+  // Where the roof says the template's +x points (survey frame, horizontal unit): outward along
+  // its ridge or out of its eave corner — the library's templates face +x that way. Optional.
+  std::optional<Eigen::Vector3d> facing;
 };
 
 // The detector class label of a library code (its pinyin name for components outside the

@@ -304,9 +304,13 @@ class RegistrationChain {
     const double th = std::abs(up.dot((thi_ - tlo_).cast<double>()));
     const double rh = st_.region->second.z() - st_.region->first.z();
     const double s_seed = th > 0 ? std::clamp(rh / th, r_.scale_estimate.lo, r_.scale_estimate.hi) : s0_;
+    // With a heading prior the seeds fan out about it (within the prior), else all round.
+    const double yaw0 = st_.facing ? std::atan2(st_.facing->y(), st_.facing->x()) - plan_yaw(R0) : 0.0;
+    const double span = st_.facing ? 2 * st_.max_facing_deg * M_PI / 180 : 2 * M_PI;
     for (int k = 0; k < st_.yaw_seeds; ++k) {
       Hypothesis h;
-      h.T.R = Eigen::AngleAxisd(2 * M_PI * k / st_.yaw_seeds, Eigen::Vector3d::UnitZ()).toRotationMatrix() * R0;
+      const double yaw = st_.facing ? yaw0 + span * ((k + 0.5) / st_.yaw_seeds - 0.5) : span * k / st_.yaw_seeds;
+      h.T.R = Eigen::AngleAxisd(yaw, Eigen::Vector3d::UnitZ()).toRotationMatrix() * R0;
       h.T.s = Eigen::Vector3d::Constant(s_seed);
       h.T.t = c - s_seed * (h.T.R * anchor_);
       h.index = kYawSeedIndex + std::uint64_t(k);
@@ -338,6 +342,14 @@ class RegistrationChain {
     return std::acos(std::clamp((T.R * st_.up_axis->normalized()).z(), -1.0, 1.0)) * 180.0 / M_PI;
   }
   bool too_tilted(const Similarity& T) const { return st_.up_axis && tilt_deg(T) > st_.max_final_tilt_deg; }
+  // The plan heading of the template's +x under R (rad).
+  static double plan_yaw(const Eigen::Matrix3d& R) { return std::atan2(R(1, 0), R(0, 0)); }
+  // With a heading prior, how far the pose's +x turns from it in plan (degrees).
+  double facing_off_deg(const Similarity& T) const {
+    const double d = std::remainder(plan_yaw(T.R) - std::atan2(st_.facing->y(), st_.facing->x()), 2 * M_PI);
+    return std::abs(d) * 180 / M_PI;
+  }
+  bool off_facing(const Similarity& T) const { return st_.facing && facing_off_deg(T) > st_.max_facing_deg; }
 
   Eigen::Matrix4d full(const Similarity& T) const {
     Eigen::Matrix4d M = Eigen::Matrix4d::Identity();
@@ -386,7 +398,7 @@ class RegistrationChain {
       f.point_to_plane = true;
       const NearestIndex sub_index(sub, float(kIndexCellVoxels * voxel_));
       const ScalingIcpResult icp = scaling_icp(*templ_.dense_index, sub, h.T, f, &sub_index, templ_.dense_normals);
-      if (outside_prior(icp.T) || too_tilted(icp.T)) continue;
+      if (outside_prior(icp.T) || too_tilted(icp.T) || off_facing(icp.T)) continue;
       Hypothesis scored = score_pose(icp.T, rescore_set, cs_);
       scored.penalty += scan_term(icp.T);
       if (st_.observer) st_.observer("refined", full(icp.T), scored.penalty);
@@ -519,6 +531,9 @@ class RegistrationChain {
     if (too_tilted(T))
       return finish(FitStatus::rejected, fmt::format("the fit tilts the template's up axis by {:.1f}° (at most {:.0f}°)",
                                                      tilt_deg(T), st_.max_final_tilt_deg));
+    if (off_facing(T))
+      return finish(FitStatus::rejected, fmt::format("the fit faces {:.0f}° from the roof's heading for it (at most {:.0f}°)",
+                                                     facing_off_deg(T), st_.max_facing_deg));
     const Verdict v = accept_fit(r_.quality, st_.acceptance);
     return finish(v.status, v.reason);
   }

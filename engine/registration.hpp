@@ -106,6 +106,10 @@ struct RegistrationSettings {
   double region_slack = 0.25;
   int yaw_seeds = 12;                  // with a region and up_axis: also start the fine stage upright at the region's
                                        // centre, scaled to its height, in this many headings (0: coarse hypotheses only)
+  // Heading prior (with up_axis): the world plan direction the template's +x must point within
+  // max_facing_deg of (a ridge beast faces down its ridge); the yaw seeds then start about it.
+  std::optional<Eigen::Vector3d> facing;
+  double max_facing_deg = 40;
   std::size_t min_points = 10;         // fewer scan points → degenerate
   bool diagnostics = false;            // also measure FitQuality's scan_noise_m, explained, runner_up (a few ms;
                                        // register and bench report them, the run does not need them)

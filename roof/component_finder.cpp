@@ -153,6 +153,15 @@ struct Finder {
   std::vector<bool> claimed;
   ComponentSearch out;
 
+  // A frame direction as a survey-frame plan heading (unit, horizontal).
+  Eigen::Vector3d heading(const Eigen::Vector3d& frame_dir) const {
+    Eigen::Vector3d d = m.to_survey(frame_dir) - m.to_survey(Eigen::Vector3d::Zero());
+    d.z() = 0;
+    return d.normalized();
+  }
+  // Down ridge r to its start (the outer end of a beast ridge).
+  Eigen::Vector3d down_ridge(const RidgeLine& r) const { return heading(r.points.front() - r.points.back()); }
+
   // The points of `fps` with at least kStrayNeighbours others within kStrayLinkM (all of them when
   // that would leave too few).
   std::vector<std::size_t> without_strays(const std::vector<std::size_t>& fps) const {
@@ -229,6 +238,7 @@ void assign_row(Finder& F, int ri, const RidgeLine& r, const std::vector<Bump>& 
   F.out.components.push_back(F.make(Category::chui_shou, Beast::none, "", name + " chui shou", chui.fps, chui.height,
                                     slot_confidence(chui.fps.size(), F.st)));
   F.out.components.back().ridge = ri;
+  F.out.components.back().facing = F.down_ridge(r);
   // Extra bumps: much lower than the row's median.
   std::vector<Bump> row_b;
   std::vector<double> rh;
@@ -269,6 +279,7 @@ void assign_row(Finder& F, int ri, const RidgeLine& r, const std::vector<Bump>& 
                                row_b[i].height, slot_confidence(row_b[i].fps.size(), F.st));
     fc.ridge = ri;
     fc.slot_index = slot;
+    fc.facing = F.down_ridge(r);
     F.out.components.push_back(std::move(fc));
   }
   if (!row.empty_slots.empty())
@@ -343,6 +354,7 @@ void search_ridges(Finder& F) {
         FoundComponent fc = F.make(Category::wen_shou, Beast::none, "", fmt::format("main ridge {}u end", end == 0 ? "−" : "+"),
                                    pick->fps, pick->height, slot_confidence(pick->fps.size(), F.st));
         fc.ridge = int(ri);
+        fc.facing = end == 0 ? F.down_ridge(r) : Eigen::Vector3d(-F.down_ridge(r));  // its tail out of the ridge end
         F.out.components.push_back(std::move(fc));
       }
     } else if (r.carries_row) {
@@ -351,6 +363,7 @@ void search_ridges(Finder& F) {
       FoundComponent fc = F.make(Category::chui_shou, Beast::none, "", fmt::format("gable ridge {} chui shou", ri),
                                  bumps.front().fps, bumps.front().height, slot_confidence(bumps.front().fps.size(), F.st));
       fc.ridge = int(ri);
+      fc.facing = F.down_ridge(r);
       F.out.components.push_back(std::move(fc));
     }
   }
@@ -382,6 +395,7 @@ void search_corners(Finder& F) {
     F.out.components.push_back(F.make(Category::tao_shou, Beast::none, "",
                                       fmt::format("{}eave corner {}u {}v", c.lower ? "lower " : "", sign_name(c.p.x()), sign_name(c.p.y())),
                                       fps, 0, slot_confidence(fps.size(), F.st), {c.p}));  // it hangs from the corner
+    F.out.components.back().facing = F.heading(c.outward);
   }
 }
 
@@ -417,6 +431,7 @@ void search_eaves(Finder& F) {
       F.out.components.push_back(F.make(Category::other, Beast::none, "goutou",
                                         fmt::format("{}eave side {} tile end {}", e.lower ? "lower " : "", side_index, found++), fps, 0,
                                         slot_confidence(below, F.st)));
+      F.out.components.back().facing = F.heading(e.outward);
     };
     double t0 = 0, last = -1e300, out_most = 0;
     std::size_t below = 0;

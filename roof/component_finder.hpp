@@ -6,6 +6,7 @@
 // tile ends along the eaves, the finial on a pyramid's apex.
 #pragma once
 #include <Eigen/Core>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -48,6 +49,9 @@ struct FoundComponent {
   std::size_t points = 0;
   double height_m = 0;             // over the crest / below the eave
   double confidence = 0;           // how clearly the slot is filled, in [0, 1]
+  // Where its template's +x points (survey frame, horizontal unit): down its ridge to the outer
+  // end (row, chui shou), out of the ridge end (wen shou), out of its corner or eave.
+  std::optional<Eigen::Vector3d> facing;
 };
 
 // The row on one beast ridge.

@@ -69,6 +69,7 @@ RegistrationResult fit_code(const std::string& code, const Detection& d, const C
   rs.up_axis = Eigen::Vector3d::UnitZ();
   rs.region = d.region.bounds(0);
   rs.region_slack = st.centre_slack_fraction;
+  rs.facing = d.facing;
   rs.aniso_bound = aniso_bound_for(proportion_rule_for(e.category), rs.aniso_bound);
   rs.backend = store.backend();
   const double nominal = rs.scale_prior;

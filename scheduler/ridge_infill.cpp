@@ -45,7 +45,8 @@ struct Member {
 }  // namespace
 
 std::vector<Detection> ridge_infill(const std::vector<Detection>& detections, const BuildingInput& building,
-                                    const Library& lib, const RidgeInfillSettings& s) {
+                                    const Library& lib, const RidgeInfillSettings& s,
+                                    std::vector<std::pair<std::size_t, Eigen::Vector3d>>* facings) {
   std::vector<Detection> out;
   if (!s.enabled || building.grade <= 0) return out;
   const auto row_order = ridge_row_order();
@@ -108,6 +109,11 @@ std::vector<Detection> ridge_infill(const std::vector<Detection>& detections, co
     std::size_t inliers = 0;
     for (const Member* p : m) inliers += (p->centre - (A + double(p->k) * S)).norm() <= s.max_residual * spacing;
     if (double(inliers) < s.min_inlier_fraction * double(m.size())) continue;
+    const Vector3d down(-S.x(), -S.y(), 0);  // towards the immortal: the way the row's beasts face
+    const std::optional<Vector3d> facing = down.norm() > 1e-6 ? std::optional<Vector3d>(down.normalized()) : std::nullopt;
+    if (facings && facing)
+      for (const Member* p : m)
+        if ((p->centre - (A + double(p->k) * S)).norm() <= s.max_residual * spacing) facings->push_back({p->det, *facing});
     std::vector<double> hx, hy, hz;
     for (const Member* p : m) hx.push_back(p->half.x()), hy.push_back(p->half.y()), hz.push_back(p->half.z());
     const Vector3d half(median(hx), median(hy), median(hz));
@@ -128,6 +134,7 @@ std::vector<Detection> ridge_infill(const std::vector<Detection>& detections, co
       d.region.is_box = true;
       d.region.lo = q - half;
       d.region.hi = q + half;
+      d.facing = facing;
       out.push_back(d);
     }
   }

@@ -5,7 +5,9 @@
 // empty position becomes a low-confidence detection of its beast. Registration and acceptance then
 // decide, as for any detection: where nothing stands, the fit is rejected with its reason.
 #pragma once
+#include <Eigen/Core>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "library/catalogue.hpp"
@@ -24,8 +26,11 @@ struct RidgeInfillSettings {
 };
 
 // The detections to add (ids "ridge<R>-<k>": row R, row position k, 0 = the immortal), in a fixed
-// order; none when disabled, when the building has no grade, or when no row can be fitted.
+// order; none when disabled, when the building has no grade, or when no row can be fitted. Each
+// added one faces down its row (towards the immortal's end: the beasts' heading); with `facings`,
+// so do the fitted rows' inlier members (index into `detections`, heading).
 std::vector<Detection> ridge_infill(const std::vector<Detection>& detections, const BuildingInput& building,
-                                    const Library& lib, const RidgeInfillSettings& settings = {});
+                                    const Library& lib, const RidgeInfillSettings& settings = {},
+                                    std::vector<std::pair<std::size_t, Eigen::Vector3d>>* facings = nullptr);
 
 }  // namespace jishou

@@ -29,9 +29,13 @@ std::string hash_inputs(const BuildingInput& b) {
 }
 
 // Missing zou shou where the ridge row rule puts one: extra detections (deterministic, so a
-// resumed run plans the same ones), their ids made unique with primes.
+// resumed run plans the same ones), their ids made unique with primes; the rows' members get the
+// row's heading as their facing prior.
 void add_ridge_infill(BuildingPlan& p, const Library& lib, const RidgeInfillSettings& settings) {
-  std::vector<Detection> inferred = ridge_infill(p.detections, p.input, lib, settings);
+  std::vector<std::pair<std::size_t, Eigen::Vector3d>> facings;
+  std::vector<Detection> inferred = ridge_infill(p.detections, p.input, lib, settings, &facings);
+  for (const auto& [i, f] : facings)  // the rows' heading, where nothing better says it
+    if (!p.detections[i].facing) p.detections[i].facing = f;
   for (auto& d : inferred) {
     while (std::any_of(p.detections.begin(), p.detections.end(), [&](const Detection& x) { return x.id == d.id; }))
       d.id += "'";

@@ -354,12 +354,17 @@ TEST(BuildingInputs, BuildingTomlErrorsNameTheKeyOrFile) {
 TEST(BuildingInputs, DetectionErrorsNameTheEntry) {
   TempDir t;
   const fs::path f = t / "d.json";
-  write(f, R"({"detections":[{"code":"DGRDEZS01","confidence":0.9,"box":{"min":[0,0,0],"max":[1,1,1]}},
+  write(f, R"({"detections":[{"code":"DGRDEZS01","confidence":0.9,"box":{"min":[0,0,0],"max":[1,1,1]},"facing":[3,4,7]},
                {"class":"long","confidence":0.4,"sphere":{"centre":[1,2,3],"radius":0.3},
                 "alternatives":[{"class":"feng","confidence":0.3}]}]})");
   const auto d = read_detections(f);
   ASSERT_EQ(d.size(), 2u);
   EXPECT_EQ(d[0].id, "d0");
+  ASSERT_TRUE(d[0].facing.has_value());  // made horizontal and unit
+  EXPECT_NEAR(d[0].facing->x(), 0.6, 1e-12);
+  EXPECT_NEAR(d[0].facing->y(), 0.8, 1e-12);
+  EXPECT_EQ(d[0].facing->z(), 0.0);
+  EXPECT_FALSE(d[1].facing.has_value());
   EXPECT_EQ(d[1].label, "long");
   EXPECT_FALSE(d[1].region.is_box);
   EXPECT_EQ(d[1].alternatives.size(), 1u);
@@ -379,6 +384,8 @@ TEST(BuildingInputs, DetectionErrorsNameTheEntry) {
       {R"({"detections":[{"code":"DGRDEZS01","confidence":0.5}]})", "region"},
       {R"({"detections":[{"code":"DGRDEZS01","confidence":0.5,"sphere":{"centre":[0,0,0],"radius":-1}}]})", "radius"},
       {R"({"detections":[{"code":"DGRDEZS01","confidence":0.5,"box":{"min":[0,0,0],"max":[1,1,1]},"colour":1}]})", "colour"},
+      {R"({"detections":[{"code":"DGRDEZS01","confidence":0.5,"box":{"min":[0,0,0],"max":[1,1,1]},"facing":[0,0,1]}]})", "horizontal"},
+      {R"({"detections":[{"code":"DGRDEZS01","confidence":0.5,"box":{"min":[0,0,0],"max":[1,1,1]},"facing":[1,0]}]})", "facing"},
       {R"({"detections":[)", "not valid JSON"},
       {R"({"boxes":[]})", "detections"},
   };

@@ -153,3 +153,36 @@ TEST(BenchCli, RunsGeneratedCasesAndWritesJson) {
   // A missing folder is missing input.
   EXPECT_EQ(test::run_cli("bench /nonexistent/cases").exit_code, 66);
 }
+
+TEST(Registration, FacingPriorKeepsEveryPoseWithinItsHeading) {
+  // A zou shou scan with its true heading (the truth's +x in plan) as the prior: found, facing
+  // within a few degrees of it. With the reversed heading as the prior no refined or final pose
+  // turns past the prior's limit: the fit either faces the wrong way within the limit (and is
+  // then off the truth) or is rejected — it never reports the true, reversed pose.
+  const BenchCase c = make_case("DHRDEZS02", false, 23);
+  const Eigen::Vector3d true_x = c.truth->topLeftCorner<3, 3>().col(0);
+  const Eigen::Vector3d heading = Eigen::Vector3d(true_x.x(), true_x.y(), 0).normalized();
+  const auto plan_off_deg = [](const Eigen::Matrix4d& T, const Eigen::Vector3d& h) {
+    const Eigen::Vector3d x = T.topLeftCorner<3, 3>().col(0);
+    return std::abs(std::remainder(std::atan2(x.y(), x.x()) - std::atan2(h.y(), h.x()), 2 * M_PI)) * 180 / M_PI;
+  };
+  RegistrationSettings rs;
+  rs.up_axis = Eigen::Vector3d::UnitZ();
+  rs.facing = heading;
+  const auto a = register_template(c.templ, c.scan, rs);
+  ASSERT_EQ(a.status, FitStatus::accepted) << a.reason;
+  EXPECT_LT(bench_error_m(c.templ, a.T, *c.truth), 0.02);
+  EXPECT_LT(plan_off_deg(a.T, heading), 5.0);
+  rs.facing = -heading;
+  double worst = 0;
+  rs.observer = [&](const char* stage, const Eigen::Matrix4d& T, double) {
+    if (std::string(stage) != "coarse") worst = std::max(worst, plan_off_deg(T, -heading));
+  };
+  const auto b = register_template(c.templ, c.scan, rs);
+  EXPECT_LE(worst, rs.max_facing_deg + 1e-6);
+  if (b.has_pose && b.status == FitStatus::accepted) {
+    EXPECT_GT(bench_error_m(c.templ, b.T, *c.truth), 0.02);
+  } else {
+    EXPECT_FALSE(b.reason.empty());
+  }
+}

@@ -252,6 +252,23 @@ TEST(RoofCli, CloudOnlyBuildingRunsEndToEnd) {
   EXPECT_GE(acc["placed_within_lod300"].get<int>(), int(0.7 * acc["truth_components"].get<int>())) << acc.dump();
   EXPECT_TRUE(fs::exists(dir / "out/hall/roof.json"));
   EXPECT_TRUE(fs::exists(dir / "out/hall/cloud_detections.json"));
+  {  // every ridge and corner component carries its heading: horizontal, unit, out of the building
+    const auto cd = nlohmann::json::parse(std::ifstream(dir / "out/hall/cloud_detections.json"));
+    int faced = 0;
+    for (const auto& d : cd["detections"]) {
+      if (d["class"] == "baoding") continue;
+      ASSERT_TRUE(d.contains("facing")) << d.dump();
+      const Eigen::Vector3d f(d["facing"][0].get<double>(), d["facing"][1].get<double>(), d["facing"][2].get<double>());
+      EXPECT_NEAR(f.norm(), 1.0, 1e-9);
+      EXPECT_EQ(f.z(), 0.0);
+      const Eigen::Vector3d mid(0.5 * (d["box"]["min"][0].get<double>() + d["box"]["max"][0].get<double>()),
+                                0.5 * (d["box"]["min"][1].get<double>() + d["box"]["max"][1].get<double>()), 0);
+      const Eigen::Vector3d centre(pj["survey_offset"][0].get<double>(), pj["survey_offset"][1].get<double>(), 0);
+      EXPECT_GT(f.dot(mid - centre), 0) << d.dump();  // a pyramid's every component faces away from its apex
+      ++faced;
+    }
+    EXPECT_GT(faced, 10);
+  }
   {  // roof.glb holds the fitted roof body beside the components: its JSON chunk names the node
     std::ifstream glb(dir / "out/hall/roof.glb", std::ios::binary);
     std::string bytes((std::istreambuf_iterator<char>(glb)), std::istreambuf_iterator<char>());

@@ -8,7 +8,62 @@
 
 #include <fmt/format.h>
 
+#include <Eigen/Dense>
+#include <opencv2/imgproc.hpp>
+
 namespace jishou {
+
+namespace {
+constexpr double kRoughTop = 0.1;          // a top this far off its 3×3 neighbourhood's plane is rough (m)
+constexpr double kVegetationWidth = 1.0;   // rough blobs wider than this are crowns, not ridges or beasts (m)
+
+// How far each cell's top lies off the least-squares plane of its 3×3 neighbourhood's tops (NaN
+// where fewer than 5 of them are set).
+std::vector<float> top_roughness(const TopSurface& t) {
+  std::vector<float> out(t.top.size(), std::numeric_limits<float>::quiet_NaN());
+  for (int j = 0; j < t.ny; ++j)
+    for (int i = 0; i < t.nx; ++i) {
+      const float zc = t.top[std::size_t(j * t.nx + i)];
+      if (!std::isfinite(zc)) continue;
+      Eigen::Matrix3d A = Eigen::Matrix3d::Zero();
+      Eigen::Vector3d b = Eigen::Vector3d::Zero();
+      int n = 0;
+      for (int dj = -1; dj <= 1; ++dj)
+        for (int di = -1; di <= 1; ++di) {
+          const int a = i + di, c = j + dj;
+          if (a < 0 || c < 0 || a >= t.nx || c >= t.ny) continue;
+          const float z = t.top[std::size_t(c * t.nx + a)];
+          if (!std::isfinite(z)) continue;
+          const Eigen::Vector3d row(1.0, di, dj);
+          A += row * row.transpose(), b += row * double(z - zc), ++n;
+        }
+      if (n < 5) continue;
+      const Eigen::Vector3d x = A.ldlt().solve(b);
+      out[std::size_t(j * t.nx + i)] = float(std::abs(x(0)));
+    }
+  return out;
+}
+
+}  // namespace
+
+std::vector<std::uint8_t> vegetation_cells(const TopSurface& t) {
+  std::vector<std::uint8_t> veg(t.top.size(), 0);
+  if (t.nx < 3 || t.ny < 3) return veg;
+  const std::vector<float> rough = top_roughness(t);
+  cv::Mat mask(t.ny, t.nx, CV_8U, cv::Scalar(0));
+  for (int c = 0; c < int(rough.size()); ++c)
+    if (std::isfinite(rough[std::size_t(c)]) && rough[std::size_t(c)] > kRoughTop) mask.at<std::uint8_t>(c / t.nx, c % t.nx) = 255;
+  // A blob of rough tops survives an erosion of half the vegetation width (a ridge, its beasts or
+  // a wen shou do not); grown back, it is the crown.
+  const int r = std::max(1, int(std::ceil(0.5 * kVegetationWidth / t.cell)));
+  const cv::Mat shrink = cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(2 * r + 1, 2 * r + 1));
+  const cv::Mat grow = cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(2 * r + 3, 2 * r + 3));
+  cv::Mat core, crown;
+  cv::erode(mask, core, shrink);
+  cv::dilate(core, crown, grow);
+  for (int c = 0; c < int(veg.size()); ++c) veg[std::size_t(c)] = crown.at<std::uint8_t>(c / t.nx, c % t.nx) ? 1 : 0;
+  return veg;
+}
 
 int TopSurface::cell_of(const Eigen::Vector3d& p) const {
   const int i = int(std::floor((p.x() - x0) / cell)), j = int(std::floor((p.y() - y0) / cell));
@@ -70,7 +125,10 @@ RoofRegion roof_region(const TopSurface& t, double min_height, double min_area) 
   double highest = -std::numeric_limits<double>::infinity();
   for (float z : t.top)
     if (std::isfinite(z)) highest = std::max(highest, double(z) - t.ground_z);
-  auto high = [&](int c) { return std::isfinite(t.top[std::size_t(c)]) && t.top[std::size_t(c)] - t.ground_z >= min_height; };
+  const std::vector<std::uint8_t> veg = vegetation_cells(t);
+  auto high = [&](int c) {
+    return std::isfinite(t.top[std::size_t(c)]) && t.top[std::size_t(c)] - t.ground_z >= min_height && !veg[std::size_t(c)];
+  };
   int next = 0;
   for (int c0 = 0; c0 < int(t.top.size()); ++c0) {
     if (label[std::size_t(c0)] >= 0 || !high(c0)) continue;

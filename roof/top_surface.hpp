@@ -26,6 +26,10 @@ struct TopSurface {
 // it); a point is in the top layer when it lies at most `top_layer` m below that top.
 TopSurface top_surface(const Cloud& cloud, double cell, double top_layer);
 
+// Cells of tree crowns (and bushes): blobs of rough tops (off their neighbourhood's plane) wider
+// than a ridge or a beast.
+std::vector<std::uint8_t> vegetation_cells(const TopSurface& top);
+
 struct RoofRegion {
   bool found = false;
   std::string reason;                     // what was found instead when not
@@ -34,8 +38,8 @@ struct RoofRegion {
   double area_m2 = 0, height_m = 0;       // its area and its highest top over the ground
 };
 
-// The largest 8-connected patch of cells whose top stands `min_height` m over the ground; not
-// found when none does or the patch is smaller than `min_area` m².
+// The largest 8-connected patch of cells whose top stands `min_height` m over the ground, crowns
+// left out; not found when none does or the patch is smaller than `min_area` m².
 RoofRegion roof_region(const TopSurface& top, double min_height, double min_area);
 
 }  // namespace jishou

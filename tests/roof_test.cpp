@@ -15,6 +15,7 @@
 #include "roof/component_finder.hpp"
 #include "roof/roof_finder.hpp"
 #include "roof/roof_fit.hpp"
+#include "roof/top_surface.hpp"
 #include <fmt/format.h>
 
 #include "tests/test_support.hpp"
@@ -173,6 +174,46 @@ const RidgeRow& row_of(const ComponentSearch& s, RidgeKind kind, int bumps_at_le
     if (r.kind == kind && r.bumps >= bumps_at_least) return r;
   static RidgeRow none;
   return none;
+}
+
+// Tree crowns are left out of the roof region: a blob of rough tops (up and down from cell to
+// cell, as a crown's leaf clusters are) is marked, a ridge solid (a rough line as narrow as a
+// ridge) and the smooth slope are not.
+TEST(TopSurface, CrownsAreVegetationRidgesAndSlopesAreNot) {
+  jishou::Cloud c;
+  jishou::CounterRng rng(5, 1);
+  // The grid starts at the cloud's lowest x and y, (−6, −5) (the ground line and the roof's
+  // edge): the samples lie between its cell boundaries.
+  for (double x = -5.975; x < 6; x += 0.05)
+    for (double y = -4.975; y < 5; y += 0.05) {
+      double z = 5 + 0.3 * std::abs(x - 2);                           // two slopes meeting at x = 2 …
+      if (std::abs(x - 2) < 0.15) z += 0.4;                           // … under a ridge solid 0.3 m wide
+      const bool crown = std::hypot(x + 3.5, y) < 1.6;                // a crown over the slope, its
+      const int ci = int(std::floor((x + 6) / 0.25)), cj = int(std::floor((y + 5) / 0.25));
+      if (crown) z = 6.8 + (((ci + cj) & 1) ? 0.5 : -0.5) + 0.05 * rng.uniform();  // leaf clusters, up and down
+      c.points.emplace_back(float(x), float(y), float(z));
+    }
+  for (double x = -6; x <= 6; x += 0.1) c.points.emplace_back(float(x), 7.0f, 0.0f);  // some ground
+  c.points.emplace_back(-6.0f, -5.0f, 0.0f);
+  const jishou::TopSurface t = jishou::top_surface(c, 0.25, 0.3);
+  const std::vector<std::uint8_t> veg = jishou::vegetation_cells(t);
+  int crown = 0, crown_marked = 0, other_marked = 0, ridge_marked = 0;
+  for (int j = 0; j < t.ny; ++j)
+    for (int i = 0; i < t.nx; ++i) {
+      const double x = t.x0 + (i + 0.5) * t.cell, y = t.y0 + (j + 0.5) * t.cell;
+      const bool in_crown = std::hypot(x + 3.5, y) < 1.2;
+      // The crown's rim (mixed slope and leaves) may be taken up to the window's half width (0.875 m)
+      // and a cell past the crown's edge at 1.6 m.
+      const bool clear = std::hypot(x + 3.5, y) > 3.0;
+      const bool marked = veg[std::size_t(j * t.nx + i)] != 0;
+      if (in_crown) ++crown, crown_marked += marked;
+      if (clear && marked) ++other_marked;
+      if (std::abs(x - 2) < 0.4) ridge_marked += marked;
+    }
+  EXPECT_GT(crown, 50);
+  EXPECT_GE(crown_marked, int(0.8 * crown));
+  EXPECT_EQ(other_marked, 0);
+  EXPECT_EQ(ridge_marked, 0);
 }
 
 TEST(ComponentFinder, RowWithAMissingBeastKeepsItsSlot) {

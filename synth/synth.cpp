@@ -691,6 +691,40 @@ SimulatedDetector simulate_detector(const Library& lib, const SynthSettings& st,
   return {truth, det};
 }
 
+namespace {
+
+// The building's box on the site (its first `built` scene vertices: no ground, no trees) and
+// what the survey needs of it.
+SiteBox site_box(const SceneMesh& scene, std::uint32_t built, const Roof& roof, double yaw) {
+  SiteBox site{Vector3d::Constant(1e300), Vector3d::Constant(-1e300), roof.bands.front().z_eave, yaw, roof.extent.head<2>()};
+  for (std::uint32_t v = 0; v < built; ++v) {
+    site.lo = site.lo.cwiseMin(scene.mesh.vertices[v].cast<double>());
+    site.hi = site.hi.cwiseMax(scene.mesh.vertices[v].cast<double>());
+  }
+  return site;
+}
+
+// What the close survey aims at: every component and every false-positive site.
+std::vector<CloseTarget> close_targets(const std::vector<Placed>& comps, const std::vector<std::pair<Vector3d, double>>& fp_sites) {
+  std::vector<CloseTarget> targets;
+  for (const Placed& p : comps) targets.push_back({0.5 * (p.lo + p.hi), p.size, p.eave, p.outward});
+  for (const auto& [c, size] : fp_sites) targets.push_back({c, size, false, Vector3d::UnitX()});
+  return targets;
+}
+
+// truth.json's record of the building's shape and survey: size grade, heading, survey, the bands'
+// sag and corner lift.
+void add_shape_truth(nlohmann::ordered_json& truth, const SynthSettings& st, double S, double yaw_deg, const Roof& roof) {
+  truth["size_grade"] = S;
+  truth["site_yaw_deg"] = yaw_deg;
+  truth["survey"] = {{"kind", st.survey}, {"spacing_m", st.survey == "uav" ? st.survey_spacing : 0.0}, {"clutter", st.clutter}};
+  truth["roof_shape"] = nlohmann::json::array();
+  for (const Band& b : roof.bands)
+    truth["roof_shape"].push_back({{"eave_z", b.z_eave}, {"top_z", b.z_top}, {"sag", b.sag}, {"upturn_m", b.upturn}});
+}
+
+}  // namespace
+
 SynthReport synth_building(const Library& lib, const SynthSettings& st, const fs::path& dir) {
   if (roof_index(st.roof_type) == 0 && st.roof_type != "DH")
     throw UsageError(fmt::format("synth: '{}' is not a roof type (DH DG DP SH SA SP SO SG SF)", st.roof_type));
@@ -716,25 +750,13 @@ SynthReport synth_building(const Library& lib, const SynthSettings& st, const fs
   if (st.clutter) add_vegetation(scene, roof, rng);
   turn_on_site(yaw_deg * kPi / 180, scene, comps, fp_sites);
   const Vector3d origin = st.offset + Vector3d(st.position.x(), st.position.y(), 0);
-  SiteBox site{Vector3d::Constant(1e300), Vector3d::Constant(-1e300), roof.bands.front().z_eave, yaw_deg * kPi / 180,
-               roof.extent.head<2>()};
-  for (std::uint32_t v = 0; v < built; ++v) {
-    site.lo = site.lo.cwiseMin(scene.mesh.vertices[v].cast<double>());
-    site.hi = site.hi.cwiseMax(scene.mesh.vertices[v].cast<double>());
-  }
-  std::vector<CloseTarget> targets;
-  for (const Placed& p : comps) targets.push_back({0.5 * (p.lo + p.hi), p.size, p.eave, p.outward});
-  for (const auto& [c, size] : fp_sites) targets.push_back({c, size, false, Vector3d::UnitX()});
+  const SiteBox site = site_box(scene, built, roof, yaw_deg * kPi / 180);
+  const std::vector<CloseTarget> targets = close_targets(comps, fp_sites);
   const Cloud cloud = survey_scene(scene.mesh, st.id, site, targets, survey, origin);
   SimulatedDetector sim = simulate_detector(lib, st, comps, fp_sites, origin, rng, pick);
   nlohmann::ordered_json& truth = sim.truth;
   const nlohmann::ordered_json& det = sim.detections;
-  truth["size_grade"] = S;
-  truth["site_yaw_deg"] = yaw_deg;
-  truth["survey"] = {{"kind", st.survey}, {"spacing_m", st.survey == "uav" ? st.survey_spacing : 0.0}, {"clutter", st.clutter}};
-  truth["roof_shape"] = nlohmann::json::array();
-  for (const Band& b : roof.bands)
-    truth["roof_shape"].push_back({{"eave_z", b.z_eave}, {"top_z", b.z_top}, {"sag", b.sag}, {"upturn_m", b.upturn}});
+  add_shape_truth(truth, st, S, yaw_deg, roof);
   const std::string& rt = st.roof_type;
   fs::create_directories(dir);
   SynthPhotoReport photos;

@@ -66,23 +66,23 @@ SizeGrade apply_size_grade(BuildingResult& b, const RunSettings& st, const Libra
   if (!b.cloud) return {};
   const ScalePrior prior = nominal_prior(lib, store);
   const SizeGrade g = estimate_size_grade(b.components, lib, prior, st.size_grade);
-  const std::vector<std::size_t> todo = refit_candidates(b.components, g, prior, st.size_grade);
-  if (todo.empty()) return g;
+  const std::vector<std::size_t> rows_to_refit = refit_candidates(b.components, g, prior, st.size_grade);
+  if (rows_to_refit.empty()) return g;
   const std::string no_error;
   const LoadedBuilding lb{b.plan.input, b.cloud, no_error};
   const FitPriors priors{g.grade, st.size_grade.refit_band};
-  std::vector<ComponentOutcome> refits(todo.size());
-  tbb::parallel_for(std::size_t(0), todo.size(), [&](std::size_t k) {
-    const ComponentOutcome& first = b.components[todo[k]];
+  std::vector<ComponentOutcome> refits(rows_to_refit.size());
+  tbb::parallel_for(std::size_t(0), rows_to_refit.size(), [&](std::size_t k) {
+    const ComponentOutcome& first = b.components[rows_to_refit[k]];
     const Detection& d = b.plan.detections[std::size_t(first.index)];
     tbb::this_task_arena::isolate([&] { refits[k] = fit_component(lb, d, first.index, st, lib, store, priors); });
   });
   // A cancelled context may have cut the refits' parallel loops short: nothing of them is kept
   // (finish_building then writes nothing; a resume refits again).
   if (cancelled()) return g;
-  for (std::size_t k = 0; k < todo.size(); ++k)
-    b.components[todo[k]] = merge_refit(b.components[todo[k]], refits[k], g, prior, st.size_grade);
-  update_rows(b, todo, ledger);
+  for (std::size_t k = 0; k < rows_to_refit.size(); ++k)
+    b.components[rows_to_refit[k]] = merge_refit(b.components[rows_to_refit[k]], refits[k], g, prior, st.size_grade);
+  update_rows(b, rows_to_refit, ledger);
   return g;
 }
 

@@ -14,6 +14,7 @@
 #include "engine/embree_scene.hpp"
 #include "library/atomic_file.hpp"
 #include "library/error.hpp"
+#include "scheduler/point_clusters.hpp"
 
 namespace jishou {
 namespace fs = std::filesystem;
@@ -53,27 +54,9 @@ std::map<std::string, std::vector<std::pair<double, Beast>>> beast_rows(const Li
     beast.push_back(e->beast);
   }
   const std::size_t n = at.size();
-  std::vector<double> nn(n, std::numeric_limits<double>::infinity());
-  for (std::size_t i = 0; i < n; ++i)
-    for (std::size_t j = 0; j < n; ++j)
-      if (i != j) nn[i] = std::min(nn[i], (at[i] - at[j]).norm());
-  std::vector<double> sorted_nn(nn);
-  std::sort(sorted_nn.begin(), sorted_nn.end());
-  const double link = n > 1 ? std::max(kRowLinkMinM, kRowLinkFactor * sorted_nn[n / 2]) : kRowLinkMinM;
-  std::vector<int> row(n, -1);
+  const double link = n > 1 ? std::max(kRowLinkMinM, kRowLinkFactor * median_neighbour_distance(at)) : kRowLinkMinM;
   int rows = 0;
-  for (std::size_t s = 0; s < n; ++s) {
-    if (row[s] >= 0) continue;
-    std::vector<std::size_t> stack{s};
-    row[s] = rows;
-    while (!stack.empty()) {
-      const std::size_t i = stack.back();
-      stack.pop_back();
-      for (std::size_t j = 0; j < n; ++j)
-        if (row[j] < 0 && (at[i] - at[j]).norm() <= link) row[j] = rows, stack.push_back(j);
-    }
-    ++rows;
-  }
+  const std::vector<int> row = link_clusters(at, link, &rows);
   std::map<std::string, std::vector<std::pair<double, Beast>>> out;
   for (int r = 0; r < rows; ++r) {
     Vector3d mean = Vector3d::Zero();

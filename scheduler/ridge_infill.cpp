@@ -7,6 +7,7 @@
 #include <numeric>
 
 #include "library/median.hpp"
+#include "scheduler/point_clusters.hpp"
 
 namespace jishou {
 
@@ -61,28 +62,11 @@ std::vector<Detection> ridge_infill(const std::vector<Detection>& detections, co
   }
   if (int(zs.size()) < s.min_members) return out;
   // Rows: single-linkage clusters at link_factor × the median nearest-neighbour distance.
-  std::vector<double> nn;
-  for (const auto& a : zs) {
-    double d = INFINITY;
-    for (const auto& b : zs)
-      if (&a != &b) d = std::min(d, (a.centre - b.centre).norm());
-    nn.push_back(d);
-  }
-  const double link = s.link_factor * median(nn);
-  std::vector<int> row_of(zs.size(), -1);
+  std::vector<Vector3d> at;
+  for (const auto& z : zs) at.push_back(z.centre);
+  const double link = s.link_factor * median_neighbour_distance(at);
   int rows = 0;
-  for (std::size_t i = 0; i < zs.size(); ++i) {
-    if (row_of[i] >= 0) continue;
-    row_of[i] = rows;
-    std::vector<std::size_t> stack{i};
-    while (!stack.empty()) {
-      const std::size_t a = stack.back();
-      stack.pop_back();
-      for (std::size_t b = 0; b < zs.size(); ++b)
-        if (row_of[b] < 0 && (zs[a].centre - zs[b].centre).norm() <= link) row_of[b] = rows, stack.push_back(b);
-    }
-    ++rows;
-  }
+  const std::vector<int> row_of = link_clusters(at, link, &rows);
   for (int r = 0; r < rows; ++r) {
     std::vector<const Member*> m;
     for (std::size_t i = 0; i < zs.size(); ++i)

@@ -431,9 +431,8 @@ SceneMesh roof_scene(const Roof& roof, WallRange& walls) {
 // shou on every beast ridge (both eaves of a double-eave roof); chui shou on the gable ridges; tao
 // shou on the corner beams, pitched up with them; tile ends along the eaves. One size grade S;
 // every component settled by a small tilt. Each is added to the scene; `pick` chooses variants.
-std::vector<Placed> place_components(const Library& lib, const SynthSettings& st, const Roof& roof, double S,
-                                     SceneMesh& scene, CounterRng& rng, std::uint64_t pick) {
-  TemplateCache cache{lib, {}};
+std::vector<Placed> place_components(const Library& lib, TemplateCache& cache, const SynthSettings& st, const Roof& roof,
+                                     double S, SceneMesh& scene, CounterRng& rng, std::uint64_t pick) {
   std::vector<Placed> comps;
   // R: the template's rotation (before its scale); base: where its origin goes.
   auto place = [&](const Entry& e, const Eigen::Matrix3d& R, const Vector3d& base, bool eave, const Vector3d& outward,
@@ -739,10 +738,11 @@ SynthReport synth_building(const Library& lib, const SynthSettings& st, const fs
   const double yaw_deg = std::isnan(st.site_yaw_deg) ? 360 * rng.uniform() : st.site_yaw_deg;
   Roof roof = build_roof(st.roof_type, st.grade, S, rng);
   const std::uint64_t pick = rng.next_u64();
-  if (roof.main_ridge >= 0) fit_main_ridge(roof, S * TemplateCache{lib, {}}.extent(wen_shou_of(lib, st.roof_type, pick)));
+  TemplateCache cache{lib, {}};  // each template mesh loaded once per building
+  if (roof.main_ridge >= 0) fit_main_ridge(roof, S * cache.extent(wen_shou_of(lib, st.roof_type, pick)));
   WallRange walls;
   SceneMesh scene = roof_scene(roof, walls);
-  std::vector<Placed> comps = place_components(lib, st, roof, S, scene, rng, pick);
+  std::vector<Placed> comps = place_components(lib, cache, st, roof, S, scene, rng, pick);
   bend_roof(scene, roof, comps, walls);
   std::vector<std::pair<Vector3d, double>> fp_sites = false_positive_sites(st, roof, rng);
   const std::uint32_t built = scene.vertex_count();

@@ -1,6 +1,9 @@
 // Ridge-rule infill: missing row positions of a fitted hip-ridge row become detections of their
 // beast; occupied positions, short rows and inconsistent rows are left alone.
 #include "scheduler/ridge_infill.hpp"
+#include "scheduler/point_clusters.hpp"
+
+#include <limits>
 
 #include <fmt/format.h>
 #include <gtest/gtest.h>
@@ -116,4 +119,19 @@ TEST(RidgeInfill, RowsOnSeparateRidgesAreFittedApart) {
   EXPECT_EQ(add[0].id, "ridge0-3");
   EXPECT_EQ(add[1].id, "ridge1-1");
   EXPECT_LT((0.5 * (add[1].region.lo + add[1].region.hi) - (at(1) - Vector3d(0, 8, 0))).norm(), 1e-6);
+}
+
+// The rows' clustering: two rows 0.45 m pitched, 3 m apart, and a lone point; linked at 2.5× the
+// median neighbour distance (0.45 m) they come out as three clusters in first-point order.
+TEST(PointClusters, RowsApartAndALonePoint) {
+  std::vector<Eigen::Vector3d> p;
+  for (int k = 0; k < 4; ++k) p.emplace_back(0.45 * k, 0, 0);
+  for (int k = 0; k < 4; ++k) p.emplace_back(0.45 * k, 3, 0);
+  p.emplace_back(10, 10, 0);
+  EXPECT_NEAR(jishou::median_neighbour_distance(p), 0.45, 1e-12);
+  int n = 0;
+  const std::vector<int> c = jishou::link_clusters(p, 2.5 * 0.45, &n);
+  EXPECT_EQ(n, 3);
+  EXPECT_EQ(c, (std::vector<int>{0, 0, 0, 0, 1, 1, 1, 1, 2}));
+  EXPECT_EQ(jishou::median_neighbour_distance({Eigen::Vector3d::Zero()}), std::numeric_limits<double>::infinity());
 }

@@ -7,6 +7,7 @@
 #include <cerrno>
 #include <cstring>
 #include <fstream>
+#include <set>
 #include <sstream>
 
 #include "library/error.hpp"
@@ -21,11 +22,13 @@ void fsync_path(const fs::path& p, bool directory) {
   ::fsync(fd);
   ::close(fd);
 }
-}  // namespace
 
-void write_file_atomic(const fs::path& path, const std::function<void(std::ostream&)>& write) {
+fs::path parent_of(const fs::path& path) { return path.has_parent_path() ? path.parent_path() : fs::path("."); }
+
+// A fresh temp name beside `path` (the parent folder made when missing).
+fs::path temp_beside(const fs::path& path) {
   static std::atomic<unsigned> counter{0};
-  const fs::path parent = path.has_parent_path() ? path.parent_path() : fs::path(".");
+  const fs::path parent = parent_of(path);
   std::error_code ec;
   fs::create_directories(parent, ec);
   if (ec) throw TemporaryFailure(parent.string() + ": cannot create folder: " + ec.message());
@@ -33,21 +36,60 @@ void write_file_atomic(const fs::path& path, const std::function<void(std::ostre
   std::string tmp_name = ".";
   tmp_name += path.filename().string();
   tmp_name += ".tmp." + std::to_string(::getpid()) + "." + std::to_string(counter++);
-  const fs::path tmp = parent / tmp_name;
+  return parent / tmp_name;
+}
+
+void write_temp(const fs::path& tmp, const fs::path& path, const std::function<void(std::ostream&)>& write) {
+  std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
+  if (!out) throw TemporaryFailure(tmp.string() + ": cannot create: " + std::strerror(errno));
+  write(out);
+  out.flush();
+  if (!out) throw TemporaryFailure(path.string() + ": write failed (disk full?)");
+}
+
+}  // namespace
+
+void write_file_atomic(const fs::path& path, const std::function<void(std::ostream&)>& write) {
+  const fs::path parent = parent_of(path), tmp = temp_beside(path);
+  std::error_code ec;
   try {
-    {
-      std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
-      if (!out) throw TemporaryFailure(tmp.string() + ": cannot create: " + std::strerror(errno));
-      write(out);
-      out.flush();
-      if (!out) throw TemporaryFailure(path.string() + ": write failed (disk full?)");
-    }
+    write_temp(tmp, path, write);
     fsync_path(tmp, false);
     fs::rename(tmp, path, ec);
     if (ec) throw TemporaryFailure(path.string() + ": cannot rename temp file: " + ec.message());
     fsync_path(parent, true);
   } catch (...) {
     fs::remove(tmp, ec);
+    throw;
+  }
+}
+
+void write_files_atomic(const std::vector<std::pair<fs::path, std::string>>& files) {
+  std::vector<fs::path> temps;
+  std::error_code ec;
+  try {
+    for (const auto& [path, bytes] : files) {
+      temps.push_back(temp_beside(path));
+      write_temp(temps.back(), path, [&](std::ostream& out) { out.write(bytes.data(), std::streamsize(bytes.size())); });
+    }
+    // One flush of the file system for every temp (syncfs), where one fsync each would cost a
+    // disk round trip per file; then the renames, and each folder's entry flushed once.
+    if (!files.empty()) {
+      const int fd = ::open(parent_of(files.front().first).c_str(), O_RDONLY | O_DIRECTORY);
+      if (fd >= 0) {
+        if (::syncfs(fd) != 0) for (const auto& t : temps) fsync_path(t, false);
+        ::close(fd);
+      }
+    }
+    std::set<fs::path> parents;
+    for (std::size_t i = 0; i < files.size(); ++i) {
+      fs::rename(temps[i], files[i].first, ec);
+      if (ec) throw TemporaryFailure(files[i].first.string() + ": cannot rename temp file: " + ec.message());
+      parents.insert(parent_of(files[i].first));
+    }
+    for (const auto& p : parents) fsync_path(p, true);
+  } catch (...) {
+    for (const auto& t : temps) fs::remove(t, ec);
     throw;
   }
 }

@@ -4,7 +4,10 @@
 #include <filesystem>
 #include <functional>
 #include <ostream>
+#include <string>
 #include <string_view>
+#include <utility>
+#include <vector>
 
 namespace jishou {
 
@@ -15,6 +18,10 @@ void write_file_atomic(const std::filesystem::path& path,
 
 // Convenience: atomically writes `content` to `path`.
 void write_text_atomic(const std::filesystem::path& path, std::string_view content);
+
+// Many files at once, each atomically as above: all temps written, the file system flushed once
+// (syncfs), then each renamed onto its path. Either a file is whole or it is its old self.
+void write_files_atomic(const std::vector<std::pair<std::filesystem::path, std::string>>& files);
 
 // Reads a whole file into a string; throws MissingInput if it cannot be opened.
 std::string read_file(const std::filesystem::path& path);

@@ -1,5 +1,7 @@
 #include "scheduler/building_input.hpp"
 
+#include <algorithm>
+
 #include <fmt/format.h>
 #include <glob.h>
 
@@ -52,6 +54,14 @@ fs::path existing_file(const fs::path& base, const std::string& rel, const fs::p
 
 }  // namespace
 
+bool is_epsg_code(std::string_view text) {
+  constexpr std::string_view prefix = "EPSG:";
+  if (text.size() <= prefix.size() || text.substr(0, prefix.size()) != prefix) return false;
+  const std::string_view digits = text.substr(prefix.size());
+  if (digits.size() > kEpsgMaxDigits || digits[0] == '0') return false;
+  return std::all_of(digits.begin(), digits.end(), [](char ch) { return ch >= '0' && ch <= '9'; });
+}
+
 BuildingInput load_building(const fs::path& dir) {
   std::error_code ec;
   if (!fs::is_directory(dir, ec)) throw MissingInput(dir, "not a building folder");
@@ -59,12 +69,12 @@ BuildingInput load_building(const fs::path& dir) {
   if (!fs::exists(file, ec)) throw MissingInput(file, "not found (a building folder holds building.toml)");
   const toml::table t = parse_toml(file);
   static const std::set<std::string> known = {"name", "roof_type", "grade", "cloud", "detections",
-                                              "truth", "images", "cameras", "image_boxes", "model"};
+                                              "truth", "images", "cameras", "image_boxes", "model", "crs"};
   for (const auto& [k, v] : t) {
     (void)v;
     if (!known.count(std::string(k.str())))
       throw DataError(file, fmt::format("unknown key '{}' (known: name roof_type grade cloud detections truth images "
-                                        "cameras image_boxes model)", k.str()));
+                                        "cameras image_boxes model crs)", k.str()));
   }
   BuildingInput b;
   b.dir = fs::absolute(dir).lexically_normal();
@@ -83,6 +93,10 @@ BuildingInput load_building(const fs::path& dir) {
     if (*gv < 0 || *gv > 10) throw DataError(file, fmt::format("key 'grade': {} is outside 0..10", *gv));
     b.grade = int(*gv);
   }
+  b.crs = get_string(t, file, "crs", false);
+  if (!b.crs.empty() && !is_epsg_code(b.crs))
+    throw DataError(file, fmt::format("key 'crs': '{}' is not an EPSG code (write it as EPSG:<number>, e.g. EPSG:4547)",
+                                      b.crs));
   b.cloud = existing_file(b.dir, get_string(t, file, "cloud", true), file, "cloud");
   if (auto s = get_string(t, file, "detections", false); !s.empty())
     b.detections = existing_file(b.dir, s, file, "detections");

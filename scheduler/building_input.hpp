@@ -6,6 +6,7 @@
 #include <filesystem>
 #include <optional>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "detection/detections.hpp"
@@ -25,7 +26,13 @@ struct BuildingInput {
   std::optional<std::filesystem::path> cameras;     // camera poses: COLMAP model folder or file, Bundler .out
   std::optional<std::filesystem::path> image_boxes; // given image boxes (detection/image_box_io.hpp JSON)
   std::optional<std::filesystem::path> model;       // detector model manifest (the detector's)
+  std::string crs;                  // "EPSG:<n>": the survey's reference system (IFC, CityJSON); "" none
 };
+
+// Largest number of digits of an EPSG code (the registry's codes run to six).
+inline constexpr std::size_t kEpsgMaxDigits = 6;
+// True for "EPSG:<n>" with n a positive whole number of at most kEpsgMaxDigits digits, no leading 0.
+bool is_epsg_code(std::string_view text);
 
 inline constexpr const char* kBuildingFile = "building.toml";
 

@@ -1,15 +1,16 @@
 #include "scheduler/building_outputs.hpp"
-#include "roof/roof_mesh.hpp"
 
 #include <map>
 
-#include "detection/image_file.hpp"
 #include "library/atomic_file.hpp"
 #include <oneapi/tbb/parallel_for.h>
+#include <oneapi/tbb/parallel_invoke.h>
 #include <oneapi/tbb/task_arena.h>
 
+#include "scheduler/building_exports.hpp"
 #include "scheduler/component_fit.hpp"
 #include "scheduler/consistency.hpp"
+#include "scheduler/image_draw.hpp"
 #include "scheduler/size_grade.hpp"
 #include "scheduler/outputs.hpp"
 #include "scheduler/photo_input.hpp"
@@ -92,6 +93,25 @@ void apply_consistency(BuildingResult& b, const RunSettings& st, const Library& 
   update_rows(b, check_consistency(b.components, lib, nominal_prior(lib, store), st.consistency), ledger);
 }
 
+// The preview's title and marks: labels at the large components (wen shou, chui shou, tao shou),
+// boxes at the skipped detections' regions.
+PreviewLabels preview_labels(const BuildingResult& b, const Library& lib) {
+  PreviewLabels l;
+  bool ascii = true;
+  for (unsigned char ch : b.plan.input.name) ascii = ascii && ch >= 0x20 && ch < 0x7F;
+  l.title = ascii ? b.plan.input.name : b.plan.input.id;  // the image font has only ASCII
+  for (const auto& o : b.components) {
+    const Entry* e = lib.find(o.code);
+    const bool large = e && (e->category == Category::wen_shou || e->category == Category::chui_shou || e->category == Category::tao_shou);
+    if (o.has_pose && large && o.status == ComponentStatus::placed) l.marks.push_back({o.T.topRightCorner<3, 1>(), e->names.pinyin, o.status});
+    if (o.status == ComponentStatus::skipped && std::size_t(o.index) < b.plan.detections.size()) {
+      const Region& r = b.plan.detections[std::size_t(o.index)].region;
+      l.marks.push_back({0.5 * (r.lo + r.hi), "", o.status});
+    }
+  }
+  return l;
+}
+
 nlohmann::ordered_json placements_json(const BuildingResult& b, const Library& lib, const MeshLookup& mesh,
                                        const Eigen::Vector3d& offset, const SizeGrade& grade, const fs::path& dir) {
   const BuildingPlan& p = b.plan;
@@ -134,17 +154,28 @@ std::optional<nlohmann::ordered_json> finish_building(BuildingResult& b, const R
   if (cancelled()) return std::nullopt;
   apply_consistency(b, st, lib, store, ledger);
   const nlohmann::ordered_json pj = placements_json(b, lib, mesh, offset, grade, dir);
+  const auto t_out = std::chrono::steady_clock::now();
+  const bool preview = st.preview && b.cloud;
+  std::vector<std::string> outputs = {"placements.json"};
+  if (preview) outputs.push_back("preview.png");
   std::vector<unsigned char> image;
-  if (st.preview && b.cloud) image = render_preview(*b.cloud, b.components, mesh, kPreviewWidth, kPreviewHeight);
+  BuildingFiles files;
+  tbb::parallel_invoke(
+      [&] {
+        if (preview) image = render_preview(*b.cloud, b.components, mesh, kPreviewWidth, kPreviewHeight, preview_labels(b, lib));
+      },
+      [&] { files = make_building_files(ExportInputs{p, b.cloud, b.components, lib, mesh, offset, pj}, st.exports, outputs); });
   // The rendering's parallel loops run in the graph's context: when it was cancelled meanwhile
-  // the image may be cut short, so nothing of this building is written (resume redoes it).
+  // the images may be cut short, so nothing of this building is written (resume redoes it).
   if (cancelled()) return std::nullopt;
-  if (!p.roof.is_null()) write_text_atomic(dir / "roof.json", p.roof.dump(1) + "\n");
-  if (!p.cloud_detections.is_null()) write_text_atomic(dir / "cloud_detections.json", p.cloud_detections.dump(1) + "\n");
-  write_text_atomic(dir / "placements.json", pj.dump(1) + "\n");
-  const Mesh body = p.roof_model ? roof_body_mesh(*p.roof_model, offset) : Mesh{};
-  write_text_atomic(dir / "roof.glb", roof_glb_bytes(p.input.id, b.components, mesh, offset, p.roof_model ? &body : nullptr));
-  if (!image.empty()) write_image_atomic(dir / "preview.png", image, kPreviewWidth, kPreviewHeight);
+  if (!p.roof.is_null()) files.push_back({"roof.json", p.roof.dump(1) + "\n"});
+  if (!p.cloud_detections.is_null()) files.push_back({"cloud_detections.json", p.cloud_detections.dump(1) + "\n"});
+  if (!image.empty()) files.push_back({"preview.png", png_bytes(image, kPreviewWidth, kPreviewHeight)});
+  files.push_back({"placements.json", pj.dump(1) + "\n"});  // last: a resume redoes a building without it
+  std::vector<std::pair<fs::path, std::string>> paths;
+  for (auto& [name, bytes] : files) paths.push_back({dir / name, std::move(bytes)});
+  write_files_atomic(paths);
+  const double outputs_seconds = since(t_out);
   maybe_test_crash("outputs", ++buildings_written);
   const Counts c = count(b.components);
   LedgerBuilding lb;
@@ -168,6 +199,7 @@ std::optional<nlohmann::ordered_json> finish_building(BuildingResult& b, const R
   lb.summary = s.dump();
   ledger.finish_building(lb);
   s["seconds"] = lb.seconds;
+  s["outputs_seconds"] = outputs_seconds;  // timings stay out of the ledger (its rows compare across runs)
   return s;
 }
 

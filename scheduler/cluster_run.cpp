@@ -1,4 +1,5 @@
 #include "scheduler/cluster_run.hpp"
+#include "scheduler/run_exports.hpp"
 #include "kernels/opencl_runtime.hpp"
 #include "library/json_io.hpp"
 
@@ -738,6 +739,7 @@ ojson gather_cluster_run(const fs::path& out_dir) {
   install_gathered_ledger(tmp, out);
   const ojson s = gather_summary(out, plan, status, g);
   write_text_atomic(out / "summary.json", s.dump(1) + "\n");
+  write_run_exports(out, s, ExportSettings{});  // the complex's report and CityJSON over every task's buildings
   return s;
 }
 

@@ -14,6 +14,7 @@
 #include "engine/embree_scene.hpp"
 #include "library/atomic_file.hpp"
 #include "library/error.hpp"
+#include "scheduler/image_draw.hpp"
 #include "scheduler/point_clusters.hpp"
 
 namespace jishou {
@@ -105,145 +106,56 @@ nlohmann::ordered_json ridge_check(const BuildingInput& b, const Library& lib, c
 }
 
 
-// ---- GLB -----------------------------------------------------------------------------------------
-
-std::string roof_glb_bytes(const std::string& building_id, const std::vector<ComponentOutcome>& comps,
-                           const MeshLookup& mesh, const Vector3d& offset, const Mesh* roof_body) {
-  std::vector<std::string> codes;
-  for (const auto& c : comps)
-    if (c.status == ComponentStatus::placed && std::find(codes.begin(), codes.end(), c.code) == codes.end()) codes.push_back(c.code);
-  std::sort(codes.begin(), codes.end());
-  std::string bin;
-  nlohmann::ordered_json g;
-  g["asset"] = {{"version", "2.0"}, {"generator", "jishou run"}};
-  g["scene"] = 0;
-  g["scenes"] = nlohmann::json::array({{{"name", building_id}, {"nodes", {0}}}});
-  nlohmann::json meshes = nlohmann::json::array(), accessors = nlohmann::json::array(), views = nlohmann::json::array();
-  auto pad4 = [&] {
-    while (bin.size() % 4) bin.push_back('\0');
-  };
-  auto add_mesh = [&](const Mesh& m, const std::string& name, int material, const Vector3d& shift) {
-    Eigen::Vector3f lo = Eigen::Vector3f::Constant(1e30f), hi = -lo;
-    const std::size_t pos_off = bin.size();
-    for (std::size_t i = 0; i < m.vertices.size(); ++i) {
-      const Eigen::Vector3f v = (m.vertex(i) - shift).cast<float>();  // small coordinates
-      lo = lo.cwiseMin(v);
-      hi = hi.cwiseMax(v);
-      bin.append(reinterpret_cast<const char*>(v.data()), 12);
-    }
-    const std::size_t pos_len = bin.size() - pos_off;
-    pad4();
-    const std::size_t idx_off = bin.size();
-    for (const auto& f : m.faces) bin.append(reinterpret_cast<const char*>(f.data()), 12);
-    const std::size_t idx_len = bin.size() - idx_off;
-    const int view0 = int(views.size()), acc0 = int(accessors.size());
-    views.push_back({{"buffer", 0}, {"byteOffset", pos_off}, {"byteLength", pos_len}, {"target", 34962}});
-    views.push_back({{"buffer", 0}, {"byteOffset", idx_off}, {"byteLength", idx_len}, {"target", 34963}});
-    accessors.push_back({{"bufferView", view0}, {"componentType", 5126}, {"count", m.vertices.size()}, {"type", "VEC3"},
-                         {"min", {lo.x(), lo.y(), lo.z()}}, {"max", {hi.x(), hi.y(), hi.z()}}});
-    accessors.push_back(
-        {{"bufferView", view0 + 1}, {"componentType", 5125}, {"count", 3 * m.faces.size()}, {"type", "SCALAR"}});
-    meshes.push_back({{"name", name},
-                      {"primitives", {{{"attributes", {{"POSITION", acc0}}}, {"indices", acc0 + 1}, {"mode", 4}, {"material", material}}}}});
-  };
-  for (const auto& code : codes) add_mesh(mesh(code), code, 0, Vector3d::Zero());  // template frame
-  // The fitted roof body, in the root's local frame (survey − offset).
-  const bool body = roof_body && !roof_body->faces.empty();
-  if (body) add_mesh(*roof_body, "roof", 1, offset);
-  nlohmann::json nodes = nlohmann::json::array();
-  nlohmann::json children = nlohmann::json::array();
-  nlohmann::json root = {{"name", building_id},
-                         {"translation", {offset.x(), offset.y(), offset.z()}},
-                         {"extras", {{"survey_offset", {offset.x(), offset.y(), offset.z()}},
-                                     {"frame", "children are in a local frame; add survey_offset for survey coordinates"}}}};
-  nodes.push_back(root);
-  for (const auto& c : comps) {
-    if (c.status != ComponentStatus::placed) continue;
-    const int mi = int(std::find(codes.begin(), codes.end(), c.code) - codes.begin());
-    Eigen::Matrix4d L = c.T;
-    L.topRightCorner<3, 1>() -= offset;
-    nlohmann::json mat = nlohmann::json::array();
-    for (int col = 0; col < 4; ++col)
-      for (int r = 0; r < 4; ++r) mat.push_back(L(r, col));  // glTF: column-major
-    children.push_back(int(nodes.size()));
-    nodes.push_back({{"name", fmt::format("{} {}", c.detection, c.code)},
-                     {"mesh", mi},
-                     {"matrix", mat},
-                     {"extras", {{"detection", c.detection}, {"code", c.code}, {"class", c.cls}, {"rms_m", c.rms_m}}}});
-  }
-  if (body) {
-    children.push_back(int(nodes.size()));
-    nodes.push_back({{"name", "roof"}, {"mesh", int(meshes.size()) - 1}, {"extras", {{"kind", "fitted roof body"}}}});
-  }
-  if (!children.empty()) nodes[0]["children"] = children;
-  g["nodes"] = nodes;
-  if (!meshes.empty()) {
-    g["meshes"] = meshes;
-    g["accessors"] = accessors;
-    g["bufferViews"] = views;
-    g["buffers"] = nlohmann::json::array({{{"byteLength", bin.size()}}});
-    g["materials"] = nlohmann::json::array(
-        {{{"name", "placed"}, {"pbrMetallicRoughness", {{"baseColorFactor", {0.35, 0.75, 0.35, 1.0}}, {"metallicFactor", 0.0}}}},
-         {{"name", "roof"},
-          {"doubleSided", true},
-          {"pbrMetallicRoughness", {{"baseColorFactor", {0.62, 0.38, 0.26, 1.0}}, {"metallicFactor", 0.0}}}}});
-  }
-  std::string json = g.dump();
-  while (json.size() % 4) json.push_back(' ');
-  pad4();
-  std::string out;
-  auto u32 = [&](std::uint32_t v) { out.append(reinterpret_cast<const char*>(&v), 4); };
-  const std::uint32_t total = 12 + 8 + std::uint32_t(json.size()) + (bin.empty() ? 0 : 8 + std::uint32_t(bin.size()));
-  u32(0x46546C67);  // "glTF"
-  u32(2);
-  u32(total);
-  u32(std::uint32_t(json.size()));
-  u32(0x4E4F534A);  // "JSON"
-  out += json;
-  if (!bin.empty()) {
-    u32(std::uint32_t(bin.size()));
-    u32(0x004E4942);  // "BIN\0"
-    out += bin;
-  }
-  return out;
-}
-
 // ---- preview -------------------------------------------------------------------------------------
 
-std::vector<unsigned char> render_preview(const Cloud& scan, const std::vector<ComponentOutcome>& comps,
-                                          const MeshLookup& mesh, int W, int H) {
-  std::vector<unsigned char> rgb(std::size_t(W) * std::size_t(H) * 3, 255);
-  if (scan.empty()) return rgb;
-  const auto [blo, bhi] = scan.bounds();
-  const Vector3d centre = 0.5 * (blo + bhi);
-  const double az = -60.0 * M_PI / 180, el = 40.0 * M_PI / 180;
-  const Vector3d f = -Vector3d(std::cos(el) * std::cos(az), std::cos(el) * std::sin(az), std::sin(el));  // view dir
-  const Vector3d r = f.cross(Vector3d::UnitZ()).normalized(), u = r.cross(f);
-  // Fit the bounding box into the image.
+namespace {
+
+constexpr double kPreviewAzimuthDeg = -60, kPreviewElevationDeg = 40;  // the oblique view
+constexpr double kPreviewMargin = 1.04;            // the scan's box fills the image but for this margin
+constexpr std::size_t kPreviewMaxPoints = 400000;  // every k-th scan point drawn, at most about this many
+constexpr double kDepthSlackM = 0.03;              // a template in front of the points by more than this hides them
+constexpr int kTitleBand = 34, kLegendWidth = 190;  // px
+
+const Rgb kPlacedRgb{64, 200, 80}, kRejectedRgb{230, 60, 50}, kSkippedRgb{240, 160, 0};
+
+// The oblique orthographic view of the scan's box.
+struct PreviewView {
+  Vector3d centre, f, r, u;
+  double px = 1, cx = 0, cy = 0;
+  int W = 1, H = 1;
+  bool project(const Vector3d& p, int& x, int& y, float& depth) const {
+    const Vector3d d = p - centre;
+    x = int(std::floor((d.dot(r) - cx) / px + W / 2.0));
+    y = int(std::floor(H / 2.0 - (d.dot(u) - cy) / px));
+    depth = float(d.dot(f));
+    return x >= 0 && y >= 0 && x < W && y < H;
+  }
+};
+
+PreviewView preview_view(const Vector3d& blo, const Vector3d& bhi, int W, int H) {
+  PreviewView v;
+  v.W = W, v.H = H;
+  v.centre = 0.5 * (blo + bhi);
+  const double az = kPreviewAzimuthDeg * M_PI / 180, el = kPreviewElevationDeg * M_PI / 180;
+  v.f = -Vector3d(std::cos(el) * std::cos(az), std::cos(el) * std::sin(az), std::sin(el));
+  v.r = v.f.cross(Vector3d::UnitZ()).normalized(), v.u = v.r.cross(v.f);
   double xmin = 1e300, xmax = -1e300, ymin = 1e300, ymax = -1e300;
   for (int i = 0; i < 8; ++i) {
     const Vector3d c((i & 1) ? bhi.x() : blo.x(), (i & 2) ? bhi.y() : blo.y(), (i & 4) ? bhi.z() : blo.z());
-    const Vector3d d = c - centre;
-    xmin = std::min(xmin, d.dot(r)), xmax = std::max(xmax, d.dot(r));
-    ymin = std::min(ymin, d.dot(u)), ymax = std::max(ymax, d.dot(u));
+    const Vector3d d = c - v.centre;
+    xmin = std::min(xmin, d.dot(v.r)), xmax = std::max(xmax, d.dot(v.r));
+    ymin = std::min(ymin, d.dot(v.u)), ymax = std::max(ymax, d.dot(v.u));
   }
-  const double px = 1.04 * std::max((xmax - xmin) / W, (ymax - ymin) / H);  // metres per pixel
-  const double cx = 0.5 * (xmin + xmax), cy = 0.5 * (ymin + ymax);
-  std::vector<float> depth(std::size_t(W) * H, std::numeric_limits<float>::infinity());
-  std::vector<float> shade(std::size_t(W) * H, 0);
-  const double zrange = std::max(1e-6, bhi.z() - blo.z());
-  const std::size_t step = std::max<std::size_t>(1, scan.size() / 400000);
-  for (std::size_t i = 0; i < scan.size(); i += step) {
-    const Vector3d d = (scan.origin - centre) + scan.points[i].cast<double>();
-    const int x = int(std::floor((d.dot(r) - cx) / px + W / 2.0)), y = int(std::floor(H / 2.0 - (d.dot(u) - cy) / px));
-    if (x < 0 || y < 0 || x >= W || y >= H) continue;
-    const float z = float(d.dot(f));
-    const std::size_t k = std::size_t(y) * W + std::size_t(x);
-    if (z < depth[k]) depth[k] = z, shade[k] = float(0.35 + 0.5 * ((d.z() + centre.z() - blo.z()) / zrange));
-  }
-  // Fitted templates, in the frame centred on `centre`.
+  // The title band on top and the legend on the right stay clear of the drawing.
+  v.px = kPreviewMargin * std::max((xmax - xmin) / (W - kLegendWidth), (ymax - ymin) / (H - kTitleBand));
+  v.cx = 0.5 * (xmin + xmax) + 0.5 * kLegendWidth * v.px, v.cy = 0.5 * (ymin + ymax) + 0.5 * kTitleBand * v.px;
+  return v;
+}
+
+// The fitted templates as one scene in the frame centred on the view's centre; status per face.
+Mesh fitted_scene(const std::vector<ComponentOutcome>& comps, const MeshLookup& mesh, const Vector3d& centre,
+                  std::vector<int>& face_status) {
   Mesh scene;
-  std::vector<int> face_status;  // 0 placed, 1 rejected
   for (const auto& c : comps) {
     if (!c.has_pose) continue;
     const Mesh& m = mesh(c.code);
@@ -256,33 +168,129 @@ std::vector<unsigned char> render_preview(const Cloud& scan, const std::vector<C
       face_status.push_back(c.status == ComponentStatus::placed ? 0 : 1);
     }
   }
-  std::vector<RayHit> hits;
+  return scene;
+}
+
+// The pixels (row-major indices, ascending) under the screen boxes of `scene`'s faces (its frame
+// is centred on the view's centre).
+std::vector<std::size_t> covered_pixels(const Mesh& scene, const PreviewView& v) {
+  std::vector<char> mask(std::size_t(v.W) * std::size_t(v.H), 0);
+  std::vector<Eigen::Vector2i> at(scene.vertices.size());
+  for (std::size_t i = 0; i < scene.vertices.size(); ++i) {
+    const Vector3d d = scene.vertices[i].cast<double>();
+    at[i] = {int(std::floor((d.dot(v.r) - v.cx) / v.px + v.W / 2.0)), int(std::floor(v.H / 2.0 - (d.dot(v.u) - v.cy) / v.px))};
+  }
+  for (const auto& f : scene.faces) {
+    const Eigen::Vector2i lo = at[f[0]].cwiseMin(at[f[1]]).cwiseMin(at[f[2]]), hi = at[f[0]].cwiseMax(at[f[1]]).cwiseMax(at[f[2]]);
+    for (int y = std::max(0, lo.y() - 1); y <= std::min(v.H - 1, hi.y() + 1); ++y)
+      for (int x = std::max(0, lo.x() - 1); x <= std::min(v.W - 1, hi.x() + 1); ++x) mask[std::size_t(y) * std::size_t(v.W) + std::size_t(x)] = 1;
+  }
+  std::vector<std::size_t> out;
+  for (std::size_t k = 0; k < mask.size(); ++k)
+    if (mask[k]) out.push_back(k);
+  return out;
+}
+
+void draw_scan_and_fits(std::vector<unsigned char>& rgb, const PreviewView& v, const Cloud& scan,
+                        const std::vector<ComponentOutcome>& comps, const MeshLookup& mesh, double zlo, double zrange) {
+  const std::size_t n = std::size_t(v.W) * std::size_t(v.H);
+  std::vector<float> depth(n, std::numeric_limits<float>::infinity()), shade(n, 0);
+  const std::size_t step = std::max<std::size_t>(1, scan.size() / kPreviewMaxPoints);
+  for (std::size_t i = 0; i < scan.size(); i += step) {
+    const Vector3d p = scan.point(i);
+    int x = 0, y = 0;
+    float z = 0;
+    if (!v.project(p, x, y, z)) continue;
+    const std::size_t k = std::size_t(y) * std::size_t(v.W) + std::size_t(x);
+    if (z < depth[k]) depth[k] = z, shade[k] = float(0.35 + 0.5 * (p.z() - zlo) / zrange);
+  }
+  std::vector<int> face_status;
+  const Mesh scene = fitted_scene(comps, mesh, v.centre, face_status);
+  std::vector<RayHit> hits(n);
   if (!scene.faces.empty()) {
+    // Rays only where a template can be: the pixels under each face's screen box (a roof's
+    // components cover a few per cent of the image).
+    const std::vector<std::size_t> pixels = covered_pixels(scene, v);
     EmbreeScene es(scene, "preview");
-    std::vector<Ray> rays(std::size_t(W) * H);
-    for (int y = 0; y < H; ++y)
-      for (int x = 0; x < W; ++x) {
-        Ray& ray = rays[std::size_t(y) * W + std::size_t(x)];
-        const double sx = (x + 0.5 - W / 2.0) * px + cx, sy = (H / 2.0 - y - 0.5) * px + cy;
-        ray.origin = (r * sx + u * sy - f * 1000.0).cast<float>();
-        ray.direction = f.cast<float>();
-      }
-    hits.resize(rays.size());
-    es.intersect(rays, hits);
+    std::vector<Ray> rays(pixels.size());
+    for (std::size_t i = 0; i < pixels.size(); ++i) {
+      const int x = int(pixels[i] % std::size_t(v.W)), y = int(pixels[i] / std::size_t(v.W));
+      const double sx = (x + 0.5 - v.W / 2.0) * v.px + v.cx, sy = (v.H / 2.0 - y - 0.5) * v.px + v.cy;
+      rays[i].origin = (v.r * sx + v.u * sy - v.f * 1000.0).cast<float>();
+      rays[i].direction = v.f.cast<float>();
+    }
+    std::vector<RayHit> some(rays.size());
+    es.intersect(rays, some);
+    for (std::size_t i = 0; i < pixels.size(); ++i) hits[pixels[i]] = some[i];
   }
   const Vector3d light = Vector3d(0.3, -0.5, 0.8).normalized();
-  for (std::size_t k = 0; k < depth.size(); ++k) {
+  for (std::size_t k = 0; k < n; ++k) {
     unsigned char* p = &rgb[3 * k];
-    if (!hits.empty() && hits[k].hit && double(hits[k].t) - 1000.0 <= double(depth[k]) + 0.03) {
+    if (hits[k].hit && double(hits[k].t) - 1000.0 <= double(depth[k]) + kDepthSlackM) {
       const double lit = 0.3 + 0.7 * std::abs(hits[k].normal.cast<double>().dot(light));
-      const double col[2][3] = {{0.25, 0.85, 0.3}, {0.95, 0.25, 0.2}};
-      const int s = face_status[hits[k].primitive];
-      for (int c = 0; c < 3; ++c) p[c] = (unsigned char)std::clamp(255.0 * lit * col[s][c], 0.0, 255.0);
+      const Rgb& col = face_status[hits[k].primitive] == 0 ? kPlacedRgb : kRejectedRgb;
+      for (int c = 0; c < 3; ++c) p[c] = (unsigned char)std::clamp(lit * 1.15 * col[std::size_t(c)], 0.0, 255.0);
     } else if (std::isfinite(depth[k])) {
-      const auto g = (unsigned char)std::clamp(255.0 * shade[k], 0.0, 255.0);
-      p[0] = p[1] = p[2] = g;
+      p[0] = p[1] = p[2] = (unsigned char)std::clamp(255.0 * shade[k], 0.0, 255.0);
     }
   }
+}
+
+// A scale bar of a round length (1, 2 or 5 × 10^k m) near a fifth of the drawing's width.
+void draw_scale_bar(RgbImage im, const PreviewView& v) {
+  const double want = 0.2 * (v.W - kLegendWidth) * v.px;
+  double len = std::pow(10.0, std::floor(std::log10(want)));
+  for (double k : {5.0, 2.0})
+    if (k * len <= want) {
+      len *= k;
+      break;
+    }
+  const int px = int(std::lround(len / v.px)), x0 = 16, y0 = v.H - 18;
+  draw_line(im, x0, y0, x0 + px, y0, {20, 20, 20}, 3);
+  draw_line(im, x0, y0 - 6, x0, y0 + 4, {20, 20, 20}, 2);
+  draw_line(im, x0 + px, y0 - 6, x0 + px, y0 + 4, {20, 20, 20}, 2);
+  draw_text(im, x0, y0 - 10, len >= 1 ? fmt::format("{:g} m", len) : fmt::format("{:g} cm", 100 * len), {20, 20, 20}, 0.5);
+}
+
+void draw_legend(RgbImage im, const std::vector<ComponentOutcome>& comps) {
+  int n[3] = {0, 0, 0};
+  for (const auto& c : comps) ++n[c.status == ComponentStatus::placed ? 0 : c.status == ComponentStatus::rejected ? 1 : 2];
+  const int x0 = im.width - kLegendWidth + 10, y0 = kTitleBand + 14;
+  fill_box(im, x0 - 6, y0 - 8, im.width - 6, y0 + 96, {255, 255, 255}, 0.85);
+  outline_box(im, x0 - 6, y0 - 8, im.width - 6, y0 + 96, {160, 160, 160});
+  const std::pair<Rgb, std::string> rows[] = {{kPlacedRgb, fmt::format("placed ({})", n[0])},
+                                              {kRejectedRgb, fmt::format("rejected ({})", n[1])},
+                                              {kSkippedRgb, fmt::format("skipped ({})", n[2])},
+                                              {{150, 150, 150}, "scan points"}};
+  for (int i = 0; i < 4; ++i) {
+    const int y = y0 + 22 * i;
+    fill_box(im, x0, y, x0 + 16, y + 14, rows[i].first);
+    draw_text(im, x0 + 24, y + 12, rows[i].second, {20, 20, 20}, 0.5);
+  }
+}
+
+}  // namespace
+
+std::vector<unsigned char> render_preview(const Cloud& scan, const std::vector<ComponentOutcome>& comps,
+                                          const MeshLookup& mesh, int W, int H, const PreviewLabels& labels) {
+  std::vector<unsigned char> rgb(std::size_t(W) * std::size_t(H) * 3, 255);
+  if (scan.empty()) return rgb;
+  const auto [llo, lhi] = scan.bounds();
+  const Vector3d blo = llo, bhi = lhi;
+  const PreviewView v = preview_view(blo, bhi, W, H);
+  draw_scan_and_fits(rgb, v, scan, comps, mesh, blo.z(), std::max(1e-6, bhi.z() - blo.z()));
+  RgbImage im{W, H, rgb};
+  for (const auto& [centre, text, status] : labels.marks) {
+    int x = 0, y = 0;
+    float depth = 0;
+    if (!v.project(centre, x, y, depth)) continue;
+    if (status == ComponentStatus::skipped) outline_box(im, x - 5, y - 5, x + 5, y + 5, kSkippedRgb, 2);
+    if (!text.empty()) draw_text(im, x + 7, y - 7, text, {10, 10, 10}, 0.42);
+  }
+  fill_box(im, 0, 0, W, kTitleBand, {245, 245, 245});
+  draw_text(im, 10, 23, labels.title, {10, 10, 10}, 0.65, 1);
+  draw_legend(im, comps);
+  draw_scale_bar(im, v);
   return rgb;
 }
 

@@ -1,7 +1,7 @@
-// Per-building outputs of a run, each written atomically under OUT/<building-id>/:
+// Per-building outputs of a run (the exports are in scheduler/export_*.hpp), under OUT/<building-id>/:
 // placements.json (every component with status and reason, the ridge-rule check, and the
-// accuracy against truth.json when the run was given a scorer), roof.glb (each template once, each placement a node)
-// and preview.png (Embree rendering of the scan points and the fitted templates by status).
+// accuracy against truth.json when the run was given a scorer), the ridge-rule check and preview.png
+// (Embree rendering of the scan points and the fitted templates by status, legend, scale bar).
 #pragma once
 #include <Eigen/Core>
 #include <filesystem>
@@ -28,15 +28,22 @@ int lod_reached(double rms_m);
 nlohmann::ordered_json ridge_check(const BuildingInput& b, const Library& lib, const std::vector<ComponentOutcome>& comps,
                                    const Eigen::Vector3d& centre);
 
-// glTF 2.0 binary: each template mesh once (template frame), each placed component a node with its
-// matrix in a local frame, the root node translated by `offset` (also in the root's extras); with
-// `roof_body` (survey coordinates) also the fitted roof as a node "roof".
-std::string roof_glb_bytes(const std::string& building_id, const std::vector<ComponentOutcome>& comps,
-                           const MeshLookup& mesh, const Eigen::Vector3d& offset, const Mesh* roof_body = nullptr);
+// What the preview writes over the rendering: a title (ASCII: the image font has no hanzi) and
+// marks at survey points — a label for large components, an amber box for skipped detections.
+struct PreviewLabels {
+  std::string title;
+  struct Mark {
+    Eigen::Vector3d at;     // survey coordinates
+    std::string text;       // "" for no label
+    ComponentStatus status = ComponentStatus::placed;
+  };
+  std::vector<Mark> marks;
+};
 
-// An RGB rendering (width × height) of the scan points (grey) and the fitted templates (placed
-// green, rejected red), oblique orthographic view; deterministic.
+// An RGB rendering (width × height) of the scan points (grey by height) and the fitted templates
+// (placed green, rejected red), oblique orthographic view, with a title band, a legend with the
+// counts by status, a scale bar and `labels`' marks; deterministic.
 std::vector<unsigned char> render_preview(const Cloud& scan, const std::vector<ComponentOutcome>& comps,
-                                          const MeshLookup& mesh, int width, int height);
+                                          const MeshLookup& mesh, int width, int height, const PreviewLabels& labels = {});
 
 }  // namespace jishou

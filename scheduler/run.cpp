@@ -19,6 +19,7 @@
 #include "scheduler/component_fit.hpp"
 #include "scheduler/ledger.hpp"
 #include "scheduler/run_plan.hpp"
+#include "scheduler/run_exports.hpp"
 #include "scheduler/summary.hpp"
 #include "scheduler/template_store.hpp"
 
@@ -133,6 +134,7 @@ class RunNodes {
         cancelled = true;
         return false;
       }
+      (*s)["finished_at_s"] = since(t_run_);  // the complex report's throughput plot
       summaries.push_back(*s);
       ++progress.buildings_done;
       progress.last_building = b.plan->input.id;
@@ -319,8 +321,12 @@ nlohmann::ordered_json run_summary(const RunInputs& inputs, const RunSettings& s
 
 }  // namespace
 
-nlohmann::ordered_json run_buildings(const RunInputs& inputs, const RunSettings& st) {
+nlohmann::ordered_json run_buildings(const RunInputs& inputs, const RunSettings& settings) {
   const auto t_run = Clock::now();
+  RunSettings st = settings;
+  // The viewer's assets before any work: a run without them would end without its viewers.
+  if (st.exports.viewer && !st.exports.viewer_assets)
+    st.exports.viewer_assets = std::make_shared<const ViewerAssets>(load_viewer_assets());
   const int threads = st.threads > 0 ? st.threads : granted_cpus();
   const fs::path ledger_dir = st.ledger_dir.empty() ? st.out : st.ledger_dir;
   if (Ledger::exists(ledger_dir) && !st.resume)
@@ -354,7 +360,10 @@ nlohmann::ordered_json run_buildings(const RunInputs& inputs, const RunSettings&
   if (nodes.cancel_requested() || nodes.progress.buildings_done < plan.buildings.size()) nodes.cancelled = true;
   ledger.end_run(run_id, writer_error ? RunStatus::failed : nodes.cancelled ? RunStatus::cancelled : RunStatus::finished);
   if (writer_error) std::rethrow_exception(writer_error);
-  return run_summary(inputs, st, plan, nodes, run_id, threads, since(t_run), store.models());
+  nlohmann::ordered_json summary = run_summary(inputs, st, plan, nodes, run_id, threads, since(t_run), store.models());
+  // A cluster task (its ledger on node-local scratch) leaves the run-wide files to `jishou gather`.
+  if (!nodes.cancelled && st.ledger_dir.empty()) write_run_exports(st.out, summary, st.exports);
+  return summary;
 }
 
 int run_exit_code(const nlohmann::ordered_json& summary) {

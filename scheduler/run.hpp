@@ -24,6 +24,7 @@
 #include "scheduler/building_input.hpp"
 #include "scheduler/cloud_detections.hpp"
 #include "scheduler/consistency.hpp"
+#include "scheduler/export_settings.hpp"
 #include "scheduler/size_grade.hpp"
 #include "scheduler/ridge_infill.hpp"
 
@@ -57,6 +58,7 @@ struct RunSettings {
   int buildings_in_flight = 2;     // limiter: buildings loaded at once (memory bound)
   int components_in_flight = 0;    // limiter: components registering at once; 0 = 2 × threads
   bool preview = true;             // write preview.png
+  ExportSettings exports;          // roof.ifc, roof.city.json, placements.csv, report.html, viewer.html, roof.glb's scan
   std::string command;             // recorded in the ledger's runs table
   const std::atomic<bool>* cancel = nullptr;              // set to stop (checked every 50 ms)
   std::function<void(const RunProgress&)> progress;       // called from the writer (one thread)

@@ -793,7 +793,9 @@ SynthReport synth_building(const Library& lib, const SynthSettings& st, const fs
   write_text_atomic(dir / "building.toml",
                     fmt::format("# synthetic building written by jishou synth (seed {})\n"
                                 "name = \"{}\"\nroof_type = \"{}\"\ngrade = {}\ncloud = \"scan.ply\"\n"
-                                "detections = \"detections.json\"\ntruth = \"truth.json\"\n{}",
+                                "detections = \"detections.json\"\ntruth = \"truth.json\"\n"
+                                "# the synthetic survey frame is laid out like CGCS2000 / 3-degree Gauss-Kruger CM 117E (Beijing)\n"
+                                "crs = \"EPSG:4548\"\n{}",
                                 st.seed, name_escaped, rt, st.grade,
                                 st.photos ? "# photos: `jishou run` takes them (and the image boxes) over detections.json\n"
                                             "images = \"images\"\ncameras = \"sparse\"\nimage_boxes = \"image_boxes.json\"\n"

@@ -45,6 +45,7 @@ nlohmann::ordered_json accuracy_against_truth(const std::vector<TruthComponent>&
   int within = 0, misplaced = 0, false_placements = 0;
   nlohmann::json errors = nlohmann::json::array();
   nlohmann::json misplaced_ids = nlohmann::json::array(), false_ids = nlohmann::json::array();
+  nlohmann::ordered_json error_of = nlohmann::ordered_json::object();  // detection → its error (m)
   for (const auto& c : comps) {
     if (c.status != ComponentStatus::placed) continue;
     const Mesh& m = mesh(c.code);
@@ -67,6 +68,7 @@ nlohmann::ordered_json accuracy_against_truth(const std::vector<TruthComponent>&
       matched[best_i] = true;
       ++within;
       errors.push_back(best);
+      error_of[c.detection] = best;
     } else if (nearest < 0.5) {
       ++misplaced;
       misplaced_ids.push_back(c.detection);
@@ -102,6 +104,7 @@ nlohmann::ordered_json accuracy_against_truth(const std::vector<TruthComponent>&
   std::vector<double> e = errors.get<std::vector<double>>();
   std::sort(e.begin(), e.end());
   j["median_error_m"] = e.empty() ? 0.0 : e[e.size() / 2];
+  j["placed_errors_m"] = error_of;
   j["misplaced_detections"] = misplaced_ids;
   j["false_placement_detections"] = false_ids;
   j["missed_components"] = missed_list;

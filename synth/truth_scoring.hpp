@@ -16,7 +16,8 @@ namespace jishou {
 
 // Accuracy against the truth: placed within the LoD 300 tolerance (same code, RMS over template
 // vertices of |T·v − T_true·v| ≤ 0.02 m), misplaced (placed, no such truth within 0.5 m of a true
-// component), false placements (placed, no true component within 0.5 m), missed (truth unmatched).
+// component), false placements (placed, no true component within 0.5 m), missed (truth unmatched);
+// "placed_errors_m" maps each detection placed within the tolerance to its error (m).
 nlohmann::ordered_json accuracy_against_truth(const std::vector<TruthComponent>& truth,
                                               const std::vector<ComponentOutcome>& comps, const MeshLookup& mesh);
 

@@ -9,6 +9,7 @@
 
 #include <OpenImageIO/imageio.h>
 #include <chrono>
+#include <cmath>
 #include <fcntl.h>
 #include <map>
 #include <set>
@@ -53,7 +54,8 @@ class Buildings : public ::testing::Test {
   static std::string out_file(const fs::path& out, const std::string& name) { return read_file(out / "hall" / name); }
   // The deterministic outputs of a run folder equal the reference's, byte for byte.
   static void expect_same_outputs(const fs::path& out) {
-    for (const char* f : {"placements.json", "roof.glb", "preview.png"})
+    for (const char* f : {"placements.json", "roof.glb", "preview.png", "roof.ifc", "roof.city.json", "placements.csv", "report.html",
+                          "viewer.html"})
       EXPECT_TRUE(out_file(out, f) == out_file(reference(), f)) << f << " differs from the uninterrupted run";
   }
   static std::unique_ptr<TempDir> dir_;
@@ -148,28 +150,38 @@ TEST_F(Buildings, GlbReadBackWithTinygltf) {
                                           unsigned(bytes.size())))
       << err;
   const auto p = nlohmann::json::parse(out_file(reference(), "placements.json"));
-  std::set<std::string> codes;
-  int placed = 0;
+  // Each (code, status) template once; the root turns z up into y up, its extras hold the offset;
+  // under it the "components" group holds every placed or rejected fit with a pose.
+  std::set<std::pair<std::string, std::string>> meshes;
+  std::vector<nlohmann::json> fitted;
   for (const auto& c : p["components"])
-    if (c["status"] == "placed") ++placed, codes.insert(c["code"].get<std::string>());
-  ASSERT_EQ(model.meshes.size(), codes.size());  // each template once
-  ASSERT_EQ(model.nodes.size(), std::size_t(placed) + 1);
+    if (c["status"] != "skipped" && !c["T"].is_null()) {
+      meshes.insert({c["code"].get<std::string>(), c["status"].get<std::string>()});
+      fitted.push_back(c);
+    }
+  ASSERT_EQ(model.meshes.size(), meshes.size());
   const auto& root = model.nodes[0];
-  ASSERT_EQ(root.translation.size(), 3u);
-  const auto off = p["survey_offset"];
-  for (int k = 0; k < 3; ++k) EXPECT_EQ(root.translation[std::size_t(k)], off[std::size_t(k)].get<double>());
-  EXPECT_TRUE(root.extras.Has("survey_offset"));
-  EXPECT_EQ(root.children.size(), std::size_t(placed));
-  // Each node's matrix + the root translation gives back placements.json's T (float JSON → 1e-6 m).
-  std::size_t child = 0;
-  for (const auto& c : p["components"]) {
-    if (c["status"] != "placed") continue;
-    const auto& n = model.nodes[std::size_t(root.children[child++])];
+  ASSERT_EQ(root.rotation.size(), 4u);
+  EXPECT_NEAR(root.rotation[0], -std::sqrt(0.5), 1e-12);
+  EXPECT_NEAR(root.rotation[3], std::sqrt(0.5), 1e-12);
+  ASSERT_TRUE(root.extras.Has("survey_offset"));
+  const auto& off = root.extras.Get("survey_offset");
+  for (int k = 0; k < 3; ++k) EXPECT_EQ(off.Get(k).GetNumberAsDouble(), p["survey_offset"][std::size_t(k)].get<double>());
+  const auto& group = model.nodes[std::size_t(root.children.at(0))];
+  ASSERT_EQ(group.name, "components");
+  ASSERT_EQ(group.children.size(), fitted.size());
+  // Each node's matrix + the offset gives back placements.json's T (float JSON → 1e-6 m).
+  for (std::size_t i = 0; i < fitted.size(); ++i) {
+    const auto& c = fitted[i];
+    const auto& n = model.nodes[std::size_t(group.children[i])];
     ASSERT_EQ(n.matrix.size(), 16u);
-    EXPECT_EQ(model.meshes[std::size_t(n.mesh)].name, c["code"].get<std::string>());
+    EXPECT_EQ(n.extras.Get("detection").Get<std::string>(), c["detection"].get<std::string>());
+    EXPECT_EQ(n.extras.Get("status").Get<std::string>(), c["status"].get<std::string>());
+    const std::string mesh_name = model.meshes[std::size_t(n.mesh)].name;
+    EXPECT_EQ(mesh_name, c["status"] == "placed" ? c["code"].get<std::string>() : c["code"].get<std::string>() + " (rejected)");
     for (int r = 0; r < 3; ++r) {
       for (int k = 0; k < 3; ++k) EXPECT_NEAR(n.matrix[std::size_t(4 * k + r)], c["T"][r][k].get<double>(), 1e-12);
-      EXPECT_NEAR(n.matrix[std::size_t(12 + r)] + root.translation[std::size_t(r)], c["T"][r][3].get<double>(), 1e-6);
+      EXPECT_NEAR(n.matrix[std::size_t(12 + r)] + off.Get(r).GetNumberAsDouble(), c["T"][r][3].get<double>(), 1e-6);
     }
   }
   for (const auto& m : model.meshes) {

@@ -115,7 +115,10 @@ void setup(CLI::App& app, int&) {
       {"--components-in-flight", CLI::Range(1, 4096)},
       {"--backend", CLI::IsMember({"cpu", "opencl", "auto"})},
       {"--detect", CLI::IsMember({"given", "photos", "cloud", "auto"})},
-      {"--no-preview", CLI::Validator(), true}});
+      {"--no-preview", CLI::Validator(), true},
+      {"--ifc-baked", CLI::Validator(), true},
+      {"--glb-scan", CLI::Validator(), true},
+      {"--no-viewer", CLI::Validator(), true}});
   for (auto& f : *fwd) {
     const std::string what = fmt::format("As jishou run {}, for every task", f.flag);
     if (f.is_flag) f.opt = sub->add_flag(f.flag, f.on, what);

@@ -90,6 +90,7 @@ void run_demo(const DemoOptions& o) {
   run.seed = o.seed;
   run.resume = true;  // running the demo again reuses the finished work
   run.command = "jishou demo";
+  run.exports.glb_scan = true;  // the viewer shows the scan under the fits
   const auto summary = run_buildings(resolve_run_inputs(out / "taihemen"), run);
   std::cout << fmt::format("run      {} components: {} placed, {} rejected, {} skipped in {:.1f} s\n",
                            summary["components"].get<int>(), summary["placed"].get<int>(),
@@ -101,8 +102,9 @@ void run_demo(const DemoOptions& o) {
                              summary["accuracy"]["truth_components"].get<int>(),
                              summary["accuracy"]["misplaced"].get<int>(),
                              summary["accuracy"]["false_placements"].get<int>());
-  std::cout << fmt::format("outputs  {}/taihemen/{{placements.json, roof.glb, preview.png}}, ledger {}/ledger.sqlite\n",
-                           run.out.string(), run.out.string());
+  std::cout << fmt::format("outputs  {0}/taihemen/{{report.html, viewer.html, roof.ifc, roof.city.json, roof.glb, "
+                           "placements.json, placements.csv, preview.png}}, {0}/report.html, ledger {0}/ledger.sqlite\n",
+                           run.out.string());
 }
 
 void setup(CLI::App& app, int&) {

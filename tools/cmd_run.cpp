@@ -33,6 +33,7 @@ struct RunOptions {
   int threads = 0, buildings_in_flight = 2, components_in_flight = 0;
   std::uint64_t seed = 1;
   bool resume = false, json = false, no_preview = false, no_ridge_infill = false;
+  bool ifc_baked = false, glb_scan = false, no_viewer = false;
   double threshold = 0.5;
   int top_n = 3;
 };
@@ -52,6 +53,9 @@ void run(const RunOptions& o, int& exit_code, const std::string& command) {
   st.buildings_in_flight = o.buildings_in_flight;
   st.components_in_flight = o.components_in_flight;
   st.preview = !o.no_preview;
+  st.exports.ifc_baked = o.ifc_baked;
+  st.exports.glb_scan = o.glb_scan;
+  st.exports.viewer = !o.no_viewer;
   st.ridge_infill.enabled = !o.no_ridge_infill;
   st.command = command;
   st.cancel = &g_cancel;
@@ -166,6 +170,11 @@ void setup(CLI::App& app, int& exit_code) {
                   "else cloud)")
       ->check(CLI::IsMember({"given", "photos", "cloud", "auto"}));
   sub->add_flag("--no-preview", o->no_preview, "Do not render preview.png");
+  sub->add_flag("--ifc-baked", o->ifc_baked,
+                "roof.ifc: each component's transformed mesh instead of a mapped template (viewers that ignore "
+                "non-uniform mapped scale)");
+  sub->add_flag("--glb-scan", o->glb_scan, "roof.glb (and viewer.html): the scan as points too, decimated");
+  sub->add_flag("--no-viewer", o->no_viewer, "Do not write viewer.html (it needs the web assets scripts/setup.sh builds)");
   sub->add_flag("--no-ridge-infill", o->no_ridge_infill,
                 "Do not infer zou shou the detections miss where the ridge row rule puts one");
   sub->add_option("--shard", o->shard, "I/N: run shard I of the cluster plan in OUT (a Slurm array task; see jishou submit)");

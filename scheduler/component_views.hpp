@@ -1,0 +1,69 @@
+// The report's pictures of one fitted component: its crop of the scan (points shaded by depth)
+// with the fitted template drawn over it (placed green, rejected red, half transparent), from the
+// front (looking back along the way the template faces, +x of its frame) and from the top;
+// orthographic, Embree ray cast, a 10 cm scale bar. Deterministic.
+#pragma once
+#include <Eigen/Core>
+#include <cstdint>
+#include <memory>
+#include <span>
+#include <vector>
+
+#include "detection/outcome.hpp"
+#include "engine/cloud.hpp"
+
+namespace jishou {
+
+// The scan's points bucketed in vertical columns of `cell` m (built once per building), so each
+// component's crop reads only the columns under it.
+class CloudColumns {
+ public:
+  explicit CloudColumns(const Cloud& scan, double cell = 1.0);
+  // Calls f(i) for every point index i whose column meets the box [lo, hi] (survey coordinates, x y).
+  template <class F> void visit(const Eigen::Vector3d& lo, const Eigen::Vector3d& hi, F&& f) const {
+    const int x0 = column(lo.x(), 0), x1 = column(hi.x(), 0), y0 = column(lo.y(), 1), y1 = column(hi.y(), 1);
+    for (int y = y0; y <= y1; ++y)
+      for (int x = x0; x <= x1; ++x)
+        for (std::size_t k = start_[std::size_t(y * nx_ + x)]; k < start_[std::size_t(y * nx_ + x) + 1]; ++k) f(order_[k]);
+  }
+
+ private:
+  int column(double v, int axis) const;
+  Eigen::Vector3d lo_;
+  double cell_;
+  int nx_ = 1, ny_ = 1;
+  std::vector<std::size_t> start_;   // CSR: column c holds order_[start_[c] .. start_[c+1])
+  std::vector<std::uint32_t> order_;
+};
+
+struct ComponentViewSettings {
+  int size_px = 128;              // square image side (pixels): the report shows them at 110
+  double margin_fraction = 0.35;  // the crop: the fitted box grown by this × its largest extent
+  double overlay_alpha = 0.55;    // the template's opacity over the points
+};
+
+struct ComponentViews {
+  std::vector<unsigned char> front, top;  // RGB, size_px × size_px; empty when the component has no pose
+  std::size_t crop_points = 0;            // scan points drawn
+};
+
+// Every fitted component of a building (placed or rejected, with a pose) as one Embree scene, built
+// once: each view casts its rays through its crop only, so neighbours inside the crop show too.
+class FittedScene {
+ public:
+  FittedScene(std::span<const ComponentOutcome> comps, const MeshLookup& mesh);
+  ~FittedScene();
+  FittedScene(const FittedScene&) = delete;
+  FittedScene& operator=(const FittedScene&) = delete;
+  struct Impl;
+  const Impl& impl() const { return *impl_; }
+
+ private:
+  std::unique_ptr<Impl> impl_;
+};
+
+// `c`'s views (`tmpl` its template, for the crop); `columns` (of `scan`) speeds the crop up.
+ComponentViews render_component_views(const Cloud& scan, const ComponentOutcome& c, const Mesh& tmpl, const FittedScene& scene,
+                                      const ComponentViewSettings& s = {}, const CloudColumns* columns = nullptr);
+
+}  // namespace jishou

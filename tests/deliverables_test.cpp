@@ -1,0 +1,252 @@
+// A run's deliverables end to end, each checked by a reader or validator made by others: a
+// two-building complex (one with detections given and a name full of quotes, backslashes, a
+// newline and hanzi; one found from the cloud alone, with its roof body) run once, then roof.glb
+// through the Khronos glTF-Validator, roof.ifc through web-ifc plus the STEP reference and
+// attribute-count checks, roof.city.json (each and the complex's) through the official CityJSON
+// 2.0.2 schemas with ajv, viewer.html in headless Chromium, the CSV parsed back, the reports and
+// their pictures; then bad input (a crs that is no EPSG code, missing viewer assets).
+#include <gtest/gtest.h>
+
+#include <fmt/format.h>
+
+#include <cstring>
+#include <fstream>
+#include <memory>
+#include <nlohmann/json.hpp>
+
+#include "library/atomic_file.hpp"
+#include "library/catalogue.hpp"
+#include "tests/test_support.hpp"
+
+namespace jishou {
+namespace {
+namespace fs = std::filesystem;
+using test::run_cli;
+using test::TempDir;
+
+const fs::path kSource = fs::path(__FILE__).parent_path().parent_path();
+// TOML of the awkward name, and the text it stands for.
+constexpr const char* kNameToml = R"("Hall \"Q\" \\ back\nslash 太和殿 🐉")";
+constexpr const char* kNameText = "Hall \"Q\" \\ back\nslash 太和殿 🐉";
+
+bool have_node() { return std::system("node --version > /dev/null 2>&1") == 0; }
+int node(const std::string& script, const std::string& args) {
+  const std::string cmd = fmt::format("node '{}' {} > /dev/null", (kSource / "tests/web" / script).string(), args);
+  return std::system(cmd.c_str());
+}
+std::string q(const fs::path& p) { return fmt::format("'{}'", p.string()); }
+
+// Rewrites building.toml's `key = …` line (or appends it).
+void set_key(const fs::path& toml, const std::string& key, const std::string& value) {
+  std::ifstream in(toml);
+  std::string line, out;
+  bool done = false;
+  while (std::getline(in, line)) {
+    if (line.rfind(key + " =", 0) == 0) {
+      if (!value.empty()) out += key + " = " + value + "\n";
+      done = true;
+    } else {
+      out += line + "\n";
+    }
+  }
+  if (!done && !value.empty()) out += key + " = " + value + "\n";
+  write_text_atomic(toml, out);
+}
+
+class Deliverables : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    dir_ = std::make_unique<TempDir>();
+    const fs::path site = dir_->path() / "site";
+    auto s = run_cli(fmt::format("synth --roof-type SF --grade 1 --seed 11 --no-tile-ends --id hall --out {}", q(site / "hall")));
+    ASSERT_EQ(s.exit_code, 0) << s.err;
+    set_key(site / "hall/building.toml", "name", kNameToml);
+    s = run_cli(fmt::format("synth --roof-type SH --grade 3 --seed 5 --no-tile-ends --id pavilion --out {}", q(site / "pavilion")));
+    ASSERT_EQ(s.exit_code, 0) << s.err;
+    set_key(site / "pavilion/building.toml", "detections", "");  // found from the cloud alone
+    write_text_atomic(site / "complex.toml", "name = \"site\"\nbuildings = [\"hall\", \"pavilion\"]\n");
+    const auto r = run_cli(fmt::format("run {} --out {} --threads 2 --glb-scan --json", q(site / "complex.toml"), q(out())));
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    summary_ = nlohmann::json::parse(r.out);
+  }
+  static void TearDownTestSuite() { dir_.reset(); }
+  static fs::path out() { return dir_->path() / "out"; }
+  static nlohmann::json placements(const std::string& b) { return nlohmann::json::parse(read_file(out() / b / "placements.json")); }
+  static std::unique_ptr<TempDir> dir_;
+  static nlohmann::json summary_;
+};
+std::unique_ptr<TempDir> Deliverables::dir_;
+nlohmann::json Deliverables::summary_;
+
+int count_status(const nlohmann::json& p, const char* st) {
+  int n = 0;
+  for (const auto& c : p["components"]) n += c["status"] == st;
+  return n;
+}
+int count_posed(const nlohmann::json& p) {
+  int n = 0;
+  for (const auto& c : p["components"]) n += c["status"] != "skipped" && !c["T"].is_null();
+  return n;
+}
+
+TEST_F(Deliverables, EveryFileIsWritten) {
+  for (const char* b : {"hall", "pavilion"})
+    for (const char* f : {"placements.json", "placements.csv", "roof.glb", "roof.ifc", "roof.city.json", "report.html", "viewer.html",
+                          "preview.png"})
+      EXPECT_TRUE(fs::exists(out() / b / f)) << b << "/" << f;
+  EXPECT_TRUE(fs::exists(out() / "report.html"));
+  EXPECT_TRUE(fs::exists(out() / "roof.city.json"));
+  EXPECT_GT(placements("hall")["components"].size(), 5u);
+  EXPECT_EQ(placements("pavilion")["detections_from"], "cloud");
+}
+
+TEST_F(Deliverables, GlbPassesTheKhronosValidator) {
+  if (!have_node()) GTEST_SKIP() << "node not on PATH";
+  for (const char* b : {"hall", "pavilion"}) {
+    const fs::path expect = out() / fmt::format("{}-glb-expect.json", b);
+    const bool roof = std::string(b) == "pavilion";
+    write_text_atomic(expect, fmt::format(R"({{"components": {}, "roof": {}, "scan": true}})", count_posed(placements(b)), roof));
+    EXPECT_EQ(node("check_gltf.mjs", q(out() / b / "roof.glb") + " " + q(expect)), 0) << b;
+  }
+}
+
+// The placed components' boxes in the local frame (survey − offset) from placements.json's T and
+// the library's meshes: what web-ifc's geometry must cover.
+nlohmann::json ifc_expectations(const nlohmann::json& p) {
+  nlohmann::json comps = nlohmann::json::array();
+  const auto off = p["survey_offset"];
+  int placed = 0;
+  for (const auto& c : p["components"]) {
+    if (c["status"] != "placed") continue;
+    ++placed;
+    const Mesh m = load_mesh(test::starter(), *test::starter().find(c["code"].get<std::string>()));
+    Eigen::Vector3d lo = Eigen::Vector3d::Constant(1e300), hi = -lo;
+    for (std::size_t i = 0; i < m.vertices.size(); ++i) {
+      const Eigen::Vector3d v = m.vertex(i);
+      Eigen::Vector3d w;
+      for (int r = 0; r < 3; ++r) {
+        w(r) = c["T"][r][3].get<double>() - off[std::size_t(r)].get<double>();
+        for (int k = 0; k < 3; ++k) w(r) += c["T"][r][k].get<double>() * v(k);
+      }
+      lo = lo.cwiseMin(w), hi = hi.cwiseMax(w);
+    }
+    comps.push_back({{"detection", c["detection"]},
+                     {"bbox_min", {lo.x(), lo.y(), lo.z()}},
+                     {"bbox_max", {hi.x(), hi.y(), hi.z()}},
+                     {"tolerance_m", 0.001},  // float32 geometry at tens of metres: well under a millimetre
+                     {"properties", {{"code", c["code"]}, {"status", "placed"}}}});
+  }
+  return {{"counts", {{"IfcBuildingElementProxy", placed}, {"IfcRoof", 1}, {"IfcMapConversion", 1}, {"IfcProjectedCRS", 1}}},
+          {"components", comps},
+          {"crs", "EPSG:4548"}};
+}
+
+TEST_F(Deliverables, IfcReadsBackWithWebIfcAndEveryReferenceResolves) {
+  if (!have_node()) GTEST_SKIP() << "node not on PATH";
+  for (const char* b : {"hall", "pavilion"}) {
+    const fs::path expect = out() / fmt::format("{}-ifc-expect.json", b);
+    write_text_atomic(expect, ifc_expectations(placements(b)).dump());
+    EXPECT_EQ(node("check_ifc.mjs", q(out() / b / "roof.ifc") + " " + q(expect)), 0) << b;
+  }
+  const std::string ifc = read_file(out() / "hall/roof.ifc");
+  EXPECT_NE(ifc.find("\\X2\\592A548C6BBF\\X0\\"), std::string::npos);  // 太和殿 in the building's name
+  EXPECT_EQ(ifc.find("太和殿"), std::string::npos);                       // STEP text is ASCII
+}
+
+TEST_F(Deliverables, CityJsonPassesTheOfficialSchemas) {
+  if (!have_node()) GTEST_SKIP() << "node not on PATH";
+  for (const char* b : {"hall", "pavilion"}) {
+    const auto p = placements(b);
+    nlohmann::json inst = nlohmann::json::array();
+    for (const auto& c : p["components"])
+      if (c["status"] == "placed")
+        inst.push_back({{"id", fmt::format("{}-{}", b, c["detection"].get<std::string>())},
+                        {"point", {c["T"][0][3], c["T"][1][3], c["T"][2][3]}},
+                        {"tolerance_m", 0.00087}});  // half a millimetre step on each axis: √3 × 0.5 mm
+    const fs::path expect = out() / fmt::format("{}-cj-expect.json", b);
+    write_text_atomic(expect, nlohmann::json({{"buildings", 1}, {"installations", count_status(p, "placed")}, {"crs", "EPSG:4548"},
+                                              {"instances", inst}}).dump());
+    EXPECT_EQ(node("check_cityjson.mjs", q(out() / b / "roof.city.json") + " " + q(expect)), 0) << b;
+  }
+  const fs::path expect = out() / "complex-cj-expect.json";
+  write_text_atomic(expect, nlohmann::json({{"buildings", 2}, {"crs", "EPSG:4548"}}).dump());
+  EXPECT_EQ(node("check_cityjson.mjs", q(out() / "roof.city.json") + " " + q(expect)), 0);
+}
+
+TEST_F(Deliverables, ViewerLoadsInHeadlessChromium) {
+  if (!have_node() || std::system("command -v chromium-headless-shell > /dev/null") != 0)
+    GTEST_SKIP() << "node or chromium-headless-shell missing (scripts/setup.sh installs them)";
+  const auto p = placements("hall");
+  std::string first;
+  for (const auto& c : p["components"])
+    if (c["status"] == "placed") {
+      first = c["detection"].get<std::string>();
+      break;
+    }
+  ASSERT_FALSE(first.empty());
+  const std::string cmd = fmt::format("bash '{}' {} {} {} {} > /dev/null", (kSource / "tests/web/check_viewer.sh").string(),
+                                      q(out() / "hall/viewer.html"), count_posed(p), first, q(out() / "hall-viewer.png"));
+  EXPECT_EQ(std::system(cmd.c_str()), 0) << cmd;
+}
+
+TEST_F(Deliverables, ReportsCsvAndPictures) {
+  const auto p = placements("hall");
+  const std::string html = read_file(out() / "hall/report.html");
+  EXPECT_NE(html.find("Hall &quot;Q&quot; \\ back\nslash 太和殿 🐉"), std::string::npos);
+  for (const auto& c : p["components"]) {
+    const std::string det = c["detection"].get<std::string>();
+    EXPECT_NE(html.find("<tr id=\"" + det + "\">"), std::string::npos) << det;
+    if (!c["T"].is_null()) {
+      EXPECT_TRUE(fs::exists(out() / "hall/report" / (det + "_front.png"))) << det;
+    }
+  }
+  const std::string csv = read_file(out() / "hall/placements.csv");
+  std::size_t rows = 0;
+  for (std::size_t at = csv.find("\r\n"); at != std::string::npos; at = csv.find("\r\n", at + 2)) ++rows;
+  EXPECT_GE(rows, 1 + p["components"].size());  // a reason with a newline would add lines inside quotes only
+  const std::string site = read_file(out() / "report.html");
+  EXPECT_NE(site.find("href=\"hall/report.html\""), std::string::npos);
+  EXPECT_NE(site.find("href=\"pavilion/report.html\""), std::string::npos);
+  EXPECT_NE(site.find("<svg"), std::string::npos);
+  EXPECT_EQ(summary_["buildings"], 2);
+}
+
+TEST(DeliverablesInput, CrsMustBeAnEpsgCode) {
+  TempDir dir;
+  const auto s = run_cli(fmt::format("synth --roof-type SF --grade 1 --seed 3 --no-tile-ends --id b --out {}", q(dir / "b")));
+  ASSERT_EQ(s.exit_code, 0) << s.err;
+  int n = 0;
+  for (const char* bad : {"\"4548\"", "\"EPSG:\"", "\"EPSG:45x8\"", "\"EPSG:04548\"", "\"epsg:4548\"", "\"EPSG:12345678\""}) {
+    set_key(dir / "b/building.toml", "crs", bad);
+    const fs::path o = dir / fmt::format("o{}", n++);
+    const auto r = run_cli(fmt::format("run {} --out {} --no-preview", q(dir / "b"), q(o)));
+    EXPECT_EQ(r.exit_code, 65) << bad;
+    EXPECT_NE(r.err.find("building.toml"), std::string::npos) << r.err;
+    EXPECT_NE(r.err.find("is not an EPSG code"), std::string::npos) << r.err;
+    EXPECT_FALSE(fs::exists(o / "b/placements.json"));
+  }
+}
+
+TEST(DeliverablesInput, MissingViewerAssetsAreSaidBeforeAnyWork) {
+  TempDir dir;
+  const auto s = run_cli(fmt::format("synth --roof-type SF --grade 1 --seed 3 --no-tile-ends --id b --out {}", q(dir / "b")));
+  ASSERT_EQ(s.exit_code, 0) << s.err;
+  const auto r = run_cli(fmt::format("run {} --out {}", q(dir / "b"), q(dir / "o")) + " ; true");
+  (void)r;
+  const std::string cmd = fmt::format("JISHOU_WEB_DIR={} '{}' run {} --out {} > /dev/null 2> {}", q(dir / "nowhere"), test::cli_path(),
+                                      q(dir / "b"), q(dir / "o2"), q(dir / "err"));
+  const int st = std::system(cmd.c_str());
+  EXPECT_EQ(WEXITSTATUS(st), 66);
+  const std::string err = read_file(dir / "err");
+  EXPECT_NE(err.find("viewer.html"), std::string::npos) << err;
+  EXPECT_NE(err.find("--no-viewer"), std::string::npos) << err;
+  EXPECT_FALSE(fs::exists(dir / "o2/b/placements.json"));
+  const std::string ok = fmt::format("JISHOU_WEB_DIR={} '{}' run {} --out {} --no-viewer > /dev/null 2>&1", q(dir / "nowhere"),
+                                     test::cli_path(), q(dir / "b"), q(dir / "o3"));
+  EXPECT_EQ(WEXITSTATUS(std::system(ok.c_str())), 0);
+  EXPECT_TRUE(fs::exists(dir / "o3/b/roof.ifc"));
+  EXPECT_FALSE(fs::exists(dir / "o3/b/viewer.html"));
+}
+
+}  // namespace
+}  // namespace jishou

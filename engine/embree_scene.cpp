@@ -90,7 +90,7 @@ struct EmbreeScene::Impl {
   }
 };
 
-EmbreeScene::EmbreeScene(const Mesh& mesh, const std::string& name, const std::string& device_config)
+EmbreeScene::EmbreeScene(const Mesh& mesh, const std::string& name, const std::string& device_config, bool quick_build)
     : impl_(std::make_unique<Impl>()) {
   validate_mesh_for_sampling(mesh, name);
   Impl& s = *impl_;
@@ -103,8 +103,10 @@ EmbreeScene::EmbreeScene(const Mesh& mesh, const std::string& name, const std::s
   s.scene = rtcNewScene(s.device);
   s.check("rtcNewScene");
   rtcSetSceneFlags(s.scene, RTC_SCENE_FLAG_ROBUST);  // watertight: no ray slips through shared edges
+  if (quick_build) rtcSetSceneBuildQuality(s.scene, RTC_BUILD_QUALITY_LOW);
   RTCGeometry geom = rtcNewGeometry(s.device, RTC_GEOMETRY_TYPE_TRIANGLE);
   s.check("rtcNewGeometry");
+  if (quick_build) rtcSetGeometryBuildQuality(geom, RTC_BUILD_QUALITY_LOW);
   auto* vb = static_cast<float*>(rtcSetNewGeometryBuffer(geom, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT3,
                                                          3 * sizeof(float), mesh.vertices.size()));
   auto* ib = static_cast<std::uint32_t*>(rtcSetNewGeometryBuffer(geom, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT3,

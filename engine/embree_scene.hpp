@@ -39,7 +39,10 @@ struct RayHit {
 class EmbreeScene {
  public:
   // `device_config` is passed to rtcNewDevice (e.g. "threads=1"); empty for the defaults.
-  explicit EmbreeScene(const Mesh& mesh, const std::string& name = "mesh", const std::string& device_config = "");
+  // `quick_build`: Embree's low build quality (a faster build, slower rays) for a scene built once
+  // and traced with few rays, such as a picture's.
+  explicit EmbreeScene(const Mesh& mesh, const std::string& name = "mesh", const std::string& device_config = "",
+                       bool quick_build = false);
   ~EmbreeScene();
   EmbreeScene(EmbreeScene&&) noexcept;
   EmbreeScene& operator=(EmbreeScene&&) noexcept;

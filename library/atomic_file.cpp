@@ -68,9 +68,10 @@ void write_files_atomic(const std::vector<std::pair<fs::path, std::string>>& fil
   std::vector<fs::path> temps;
   std::error_code ec;
   try {
-    for (const auto& [path, bytes] : files) {
-      temps.push_back(temp_beside(path));
-      write_temp(temps.back(), path, [&](std::ostream& out) { out.write(bytes.data(), std::streamsize(bytes.size())); });
+    for (const auto& file : files) {
+      const std::string& bytes = file.second;
+      temps.push_back(temp_beside(file.first));
+      write_temp(temps.back(), file.first, [&](std::ostream& out) { out.write(bytes.data(), std::streamsize(bytes.size())); });
     }
     // One flush of the file system for every temp (syncfs), where one fsync each would cost a
     // disk round trip per file; then the renames, and each folder's entry flushed once.

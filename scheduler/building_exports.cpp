@@ -47,14 +47,13 @@ ExportBuilding export_building(const ExportInputs& in, Mesh& body) {
 }
 
 // The report's pictures: each fitted component from the front and the top, in parallel, as PNG.
-void add_component_views(const ExportInputs& in, BuildingFiles& f) {
+void add_component_views(const ExportInputs& in, const FittedScene& scene, BuildingFiles& f) {
   if (!in.cloud) return;
   std::vector<std::size_t> fitted;
   for (std::size_t i = 0; i < in.components.size(); ++i)
     if (in.components[i].has_pose) fitted.push_back(i);
   const ComponentViewSettings vs;
   const CloudColumns columns(*in.cloud);
-  const FittedScene scene(in.components, in.mesh);
   std::vector<std::array<std::string, 2>> png(fitted.size());
   tbb::parallel_for(std::size_t(0), fitted.size(), [&](std::size_t k) {
     const ComponentOutcome& c = in.components[fitted[k]];
@@ -84,6 +83,12 @@ BuildingFiles make_building_files(const ExportInputs& in, const ExportSettings& 
   std::string glb, ifc, city, csv, viewer;
   BuildingFiles views;
   tbb::parallel_invoke(
+      [&] {  // the longest chain first: the fitted scene, then the report's views beside the caller's use
+        if (!in.cloud || (!s.report && !in.with_scene)) return;
+        const FittedScene scene(in.components, in.mesh);
+        tbb::parallel_invoke([&] { if (s.report) add_component_views(in, scene, views); },
+                             [&] { if (in.with_scene) in.with_scene(scene); });
+      },
       [&] {
         glb = roof_glb(b, gs);
         if (s.viewer && s.viewer_assets) viewer = viewer_html(*s.viewer_assets, glb, b.name);
@@ -92,11 +97,8 @@ BuildingFiles make_building_files(const ExportInputs& in, const ExportSettings& 
         if (s.ifc) ifc = ifc_text(b, IfcSettings{s.ifc_baked});
       },
       [&] {
-        if (s.cityjson) city = cityjson_building(b).dump() + "\n";
+        if (s.cityjson) city = cityjson_building_text(b) + "\n";
         if (s.csv) csv = placements_csv(b);
-      },
-      [&] {
-        if (s.report) add_component_views(in, views);
       });
   BuildingFiles f;
   for (auto& [name, bytes] : std::initializer_list<std::pair<const char*, std::string*>>{

@@ -4,6 +4,7 @@
 // cancelled); the caller writes them at once (write_files_atomic).
 #pragma once
 #include <filesystem>
+#include <functional>
 #include <memory>
 #include <span>
 #include <string>
@@ -13,6 +14,7 @@
 #include <nlohmann/json.hpp>
 
 #include "engine/cloud.hpp"
+#include "scheduler/component_views.hpp"
 #include "scheduler/export_model.hpp"
 #include "scheduler/export_settings.hpp"
 #include "scheduler/run_plan.hpp"
@@ -34,6 +36,8 @@ struct ExportInputs {
   MeshLookup mesh;
   Eigen::Vector3d offset;
   const nlohmann::ordered_json& placements;  // placements.json
+  // Called with the fitted components' scene once built, beside the report's views (the preview).
+  std::function<void(const FittedScene&)> with_scene;
 };
 
 // Every deliverable's bytes, made concurrently (not preview.png and placements.json: the caller

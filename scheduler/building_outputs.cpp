@@ -4,7 +4,6 @@
 
 #include "library/atomic_file.hpp"
 #include <oneapi/tbb/parallel_for.h>
-#include <oneapi/tbb/parallel_invoke.h>
 #include <oneapi/tbb/task_arena.h>
 
 #include "scheduler/building_exports.hpp"
@@ -160,11 +159,12 @@ std::optional<nlohmann::ordered_json> finish_building(BuildingResult& b, const R
   if (preview) outputs.push_back("preview.png");
   std::vector<unsigned char> image;
   BuildingFiles files;
-  tbb::parallel_invoke(
-      [&] {
-        if (preview) image = render_preview(*b.cloud, b.components, mesh, kPreviewWidth, kPreviewHeight, preview_labels(b, lib));
-      },
-      [&] { files = make_building_files(ExportInputs{p, b.cloud, b.components, lib, mesh, offset, pj}, st.exports, outputs); });
+  ExportInputs in{p, b.cloud, b.components, lib, mesh, offset, pj, {}};
+  if (preview)  // the preview shares the report's scene of the fitted components
+    in.with_scene = [&](const FittedScene& fs) {
+      image = render_preview(*b.cloud, b.components, fs, kPreviewWidth, kPreviewHeight, preview_labels(b, lib));
+    };
+  files = make_building_files(in, st.exports, outputs);
   // The rendering's parallel loops run in the graph's context: when it was cancelled meanwhile
   // the images may be cut short, so nothing of this building is written (resume redoes it).
   if (cancelled()) return std::nullopt;

@@ -45,37 +45,29 @@ Camera make_camera(const Vector3d& centre, const Vector3d& f, const Vector3d& up
 
 }  // namespace
 
-struct FittedScene::Impl {
-  Vector3d origin = Vector3d::Zero();  // the scene's floats are survey − origin
-  std::vector<unsigned char> placed;    // per face: 1 placed, 0 rejected
-  std::unique_ptr<EmbreeScene> scene;   // null when nothing is fitted
-};
-
-FittedScene::FittedScene(std::span<const ComponentOutcome> comps, const MeshLookup& mesh) : impl_(std::make_unique<Impl>()) {
-  Mesh all;
+FittedScene::FittedScene(std::span<const ComponentOutcome> comps, const MeshLookup& mesh) {
   bool first = true;
   for (const auto& c : comps) {
     if (!c.has_pose || c.status == ComponentStatus::skipped) continue;
-    if (first) impl_->origin = c.T.topRightCorner<3, 1>(), first = false;
+    if (first) origin_ = c.T.topRightCorner<3, 1>(), first = false;
     const Mesh& m = mesh(c.code);
-    const auto base = std::uint32_t(all.vertices.size());
+    const auto base = std::uint32_t(mesh_.vertices.size());
     for (std::size_t i = 0; i < m.vertices.size(); ++i)
-      all.vertices.push_back((c.T.topLeftCorner<3, 3>() * m.vertex(i) + c.T.topRightCorner<3, 1>() - impl_->origin).cast<float>());
+      mesh_.vertices.push_back((c.T.topLeftCorner<3, 3>() * m.vertex(i) + c.T.topRightCorner<3, 1>() - origin_).cast<float>());
     for (const auto& f : m.faces) {
-      all.faces.push_back({base + f[0], base + f[1], base + f[2]});
-      impl_->placed.push_back(c.status == ComponentStatus::placed);
+      mesh_.faces.push_back({base + f[0], base + f[1], base + f[2]});
+      placed_.push_back(c.status == ComponentStatus::placed);
     }
   }
-  if (!all.faces.empty()) impl_->scene = std::make_unique<EmbreeScene>(all, "fitted components");
+  if (!mesh_.faces.empty()) scene_ = std::make_unique<EmbreeScene>(mesh_, "fitted components", "", true);
 }
 
-FittedScene::~FittedScene() = default;
 
 namespace {
 
 // Rays through the crop only: from its front face (the camera's centre less half the crop's
 // diagonal) to its back, in the scene's frame.
-std::vector<unsigned char> render(const Camera& cam, const std::vector<Vector3d>& pts, const FittedScene::Impl& scene,
+std::vector<unsigned char> render(const Camera& cam, const std::vector<Vector3d>& pts, const FittedScene& scene,
                                   const Vector3d& frame_origin, double crop_half, const ComponentViewSettings& s) {
   const int n = cam.size;
   std::vector<unsigned char> rgb(std::size_t(n) * std::size_t(n) * 3, 250);
@@ -93,9 +85,9 @@ std::vector<unsigned char> render(const Camera& cam, const std::vector<Vector3d>
       const double t = dhi > dlo ? (depth[k] - dlo) / (dhi - dlo) : 0;
       rgb[3 * k] = rgb[3 * k + 1] = rgb[3 * k + 2] = (unsigned char)std::lround(40 + 150 * t);  // near dark
     }
-  if (!scene.scene) return rgb;
+  if (!scene.scene()) return rgb;
   std::vector<Ray> rays(std::size_t(n) * std::size_t(n));
-  const Vector3d centre = cam.centre + frame_origin - scene.origin;
+  const Vector3d centre = cam.centre + frame_origin - scene.origin();
   for (int y = 0; y < n; ++y)
     for (int x = 0; x < n; ++x) {
       Ray& ray = rays[std::size_t(y) * std::size_t(n) + std::size_t(x)];
@@ -105,13 +97,15 @@ std::vector<unsigned char> render(const Camera& cam, const std::vector<Vector3d>
       ray.tnear = float(kRayBackoffM - crop_half);
       ray.tfar = float(kRayBackoffM + crop_half);
     }
+  // One ray at a time: the views themselves run in parallel (a nested parallel loop per view
+  // costs more than it gains at this size).
   std::vector<RayHit> hits(rays.size());
-  scene.scene->intersect(rays, hits);
+  for (std::size_t k = 0; k < rays.size(); ++k) hits[k] = scene.scene()->intersect(rays[k]);
   const Vector3d light = (-cam.f + 0.5 * cam.u + 0.3 * cam.r).normalized();
   const double col[2][3] = {{0.95, 0.2, 0.15}, {0.2, 0.8, 0.25}};
   for (std::size_t k = 0; k < hits.size(); ++k) {
     if (!hits[k].hit) continue;
-    const double* c = col[scene.placed[hits[k].primitive]];
+    const double* c = col[scene.placed(hits[k].primitive) ? 1 : 0];
     const double lit = 0.35 + 0.65 * std::abs(hits[k].normal.cast<double>().dot(light));
     for (int ch = 0; ch < 3; ++ch)
       rgb[3 * k + std::size_t(ch)] = (unsigned char)std::lround(
@@ -183,8 +177,8 @@ ComponentViews render_component_views(const Cloud& scan, const ComponentOutcome&
   const Camera front = make_camera(centre, -facing, Vector3d::UnitZ(), extent, s.size_px);
   const Camera top = make_camera(centre, -Vector3d::UnitZ(), facing, extent, s.size_px);
   const double half = 0.5 * (chi - clo).norm();
-  v.front = render(front, pts, scene.impl(), origin, half, s);
-  v.top = render(top, pts, scene.impl(), origin, half, s);
+  v.front = render(front, pts, scene, origin, half, s);
+  v.top = render(top, pts, scene, origin, half, s);
   scale_bar(v.front, front);
   scale_bar(v.top, top);
   return v;

@@ -11,6 +11,7 @@
 
 #include "detection/outcome.hpp"
 #include "engine/cloud.hpp"
+#include "engine/embree_scene.hpp"
 
 namespace jishou {
 
@@ -48,18 +49,21 @@ struct ComponentViews {
 };
 
 // Every fitted component of a building (placed or rejected, with a pose) as one Embree scene, built
-// once: each view casts its rays through its crop only, so neighbours inside the crop show too.
+// once for the preview and the report's views: each view casts its rays through its crop only,
+// so neighbours inside the crop show too.
 class FittedScene {
  public:
   FittedScene(std::span<const ComponentOutcome> comps, const MeshLookup& mesh);
-  ~FittedScene();
-  FittedScene(const FittedScene&) = delete;
-  FittedScene& operator=(const FittedScene&) = delete;
-  struct Impl;
-  const Impl& impl() const { return *impl_; }
+  const Eigen::Vector3d& origin() const { return origin_; }   // the mesh's floats are survey − origin
+  const Mesh& mesh() const { return mesh_; }
+  bool placed(std::uint32_t face) const { return placed_[face] != 0; }
+  const EmbreeScene* scene() const { return scene_.get(); }   // null when nothing is fitted
 
  private:
-  std::unique_ptr<Impl> impl_;
+  Eigen::Vector3d origin_ = Eigen::Vector3d::Zero();
+  Mesh mesh_;
+  std::vector<unsigned char> placed_;
+  std::unique_ptr<EmbreeScene> scene_;
 };
 
 // `c`'s views (`tmpl` its template, for the crop); `columns` (of `scan`) speeds the crop up.

@@ -80,10 +80,11 @@ class VertexPool {
     if (fresh) list_.push_back(q);
     return it->second;
   }
-  ordered_json to_json() const {
-    ordered_json out = ordered_json::array();
-    for (const IVec& q : list_) out.push_back({q[0], q[1], q[2]});
-    return out;
+  // "[[x,y,z],…]" (written as text: a JSON tree of every vertex costs more than the rest).
+  std::string text() const {
+    std::string out = "[";
+    for (std::size_t i = 0; i < list_.size(); ++i) fmt::format_to(std::back_inserter(out), "{}[{},{},{}]", i ? "," : "", list_[i][0], list_[i][1], list_[i][2]);
+    return out + "]";
   }
 
  private:
@@ -109,19 +110,26 @@ class TemplatePool {
   // The corners of a template's surfaces (template frame, as written): for the extent.
   const std::vector<Eigen::Vector3d>& points(std::size_t t) const { return recs_[t].points; }
   bool empty() const { return recs_.empty(); }
-  // The templates' JSON, their geometry moved out (the pool is spent after).
-  ordered_json take_json() {
-    ordered_json templates = ordered_json::array(), verts = ordered_json::array();
-    for (Rec& r : recs_) templates.push_back(std::move(r.geometry));
-    for (const RVec& v : verts_) verts.push_back({v[0], v[1], v[2]});
-    return {{"templates", templates}, {"vertices-templates", verts}};
+  // The "geometry-templates" object as text (its triangles are most of the document).
+  std::string text() const {
+    std::string out = "{\"templates\":[";
+    auto it = std::back_inserter(out);
+    for (std::size_t t = 0; t < recs_.size(); ++t) {
+      fmt::format_to(it, "{}{{\"type\":\"MultiSurface\",\"lod\":\"{}\",\"boundaries\":[", t ? "," : "", kTemplateLod);
+      const auto& tris = recs_[t].triangles;
+      for (std::size_t f = 0; f < tris.size(); ++f) fmt::format_to(it, "{}[[{},{},{}]]", f ? "," : "", tris[f][0], tris[f][1], tris[f][2]);
+      out += "]}";
+    }
+    out += "],\"vertices-templates\":[";
+    for (std::size_t i = 0; i < verts_.size(); ++i) fmt::format_to(it, "{}[{},{},{}]", i ? "," : "", verts_[i][0], verts_[i][1], verts_[i][2]);
+    return out + "]}";
   }
 
  private:
   struct Rec {
     std::string code;
     const Mesh* mesh;
-    ordered_json geometry;
+    std::vector<std::array<std::size_t, 3>> triangles;  // one ring each, into verts_
     std::vector<Eigen::Vector3d> points;
   };
   static RVec rounded(const Eigen::Vector3d& p) {
@@ -144,7 +152,6 @@ class TemplatePool {
 std::size_t TemplatePool::add(const std::string& code, const Mesh& mesh, const std::string& where) {
   const std::string what = "template " + code;
   Rec rec{code, &mesh, {}, {}};
-  ordered_json surfaces = ordered_json::array();
   for (std::size_t f = 0; f < mesh.faces.size(); ++f) {
     std::array<RVec, 3> c;
     for (std::size_t k = 0; k < 3; ++k) {
@@ -157,11 +164,10 @@ std::size_t TemplatePool::add(const std::string& code, const Mesh& mesh, const s
     if (degenerate(c[0], c[1], c[2])) continue;
     // One statement per corner: argument order is unspecified, the vertex order must not be.
     const std::size_t i0 = add_vertex(c[0]), i1 = add_vertex(c[1]), i2 = add_vertex(c[2]);
-    surfaces.push_back(triangle(i0, i1, i2));
+    rec.triangles.push_back({i0, i1, i2});
     for (const RVec& v : c) rec.points.emplace_back(v[0], v[1], v[2]);
   }
-  if (surfaces.empty()) throw DataError(where, what + ": no triangle that is not degenerate (a MultiSurface needs one)");
-  rec.geometry = {{"type", "MultiSurface"}, {"lod", kTemplateLod}, {"boundaries", surfaces}};
+  if (rec.triangles.empty()) throw DataError(where, what + ": no triangle that is not degenerate (a MultiSurface needs one)");
   recs_.push_back(std::move(rec));
   return recs_.size() - 1;
 }
@@ -311,8 +317,10 @@ void add_building(Doc& d, const ExportBuilding& b) {
   for (auto& [id, o] : parts) insert_object(d, id, std::move(o), b.id);
 }
 
-// The document, `d`'s objects and templates moved into it (no copy of the large trees).
-ordered_json document(Doc& d, const std::string& title, const std::string& crs) {
+// The document as text: the tree for the small parts, the vertices and the templates (most of
+// the bytes) written directly in their places.
+std::string document(Doc& d, const std::string& title, const std::string& crs) {
+  static const std::string kVertices = "\x01vertices", kTemplates = "\x01templates";  // placeholders no text holds
   ordered_json j;
   j["type"] = "CityJSON";
   j["version"] = "2.0";
@@ -324,9 +332,17 @@ ordered_json document(Doc& d, const std::string& title, const std::string& crs) 
   if (!d.extent.empty()) meta["geographicalExtent"] = d.extent.to_json();
   j["metadata"] = meta;
   j["CityObjects"] = std::move(d.objects);
-  j["vertices"] = d.vertices.to_json();
-  if (!d.templates.empty()) j["geometry-templates"] = d.templates.take_json();
-  return j;
+  j["vertices"] = kVertices;
+  if (!d.templates.empty()) j["geometry-templates"] = kTemplates;
+  std::string out = j.dump();
+  auto splice = [&](const std::string& key, const std::string& text) {
+    const std::string quoted = ordered_json(key).dump();  // as dump() wrote it: "\u0001…"
+    const std::size_t at = out.rfind(quoted);
+    if (at != std::string::npos) out.replace(at, quoted.size(), text);
+  };
+  if (!d.templates.empty()) splice(kTemplates, d.templates.text());
+  splice(kVertices, d.vertices.text());
+  return out;
 }
 
 // The one crs of all buildings ("" for none); DataError listing the buildings of each crs otherwise.
@@ -346,18 +362,20 @@ std::string common_crs(std::span<const ExportBuilding> buildings, const std::str
 
 }  // namespace
 
-nlohmann::ordered_json cityjson_building(const ExportBuilding& b) {
+std::string cityjson_building_text(const ExportBuilding& b) {
   const std::string crs = crs_url(b.crs, b.id);
   Doc d(b.offset);
   add_building(d, b);
   return document(d, b.name, crs);
 }
 
+nlohmann::ordered_json cityjson_building(const ExportBuilding& b) { return ordered_json::parse(cityjson_building_text(b)); }
+
 nlohmann::ordered_json cityjson_complex(std::span<const ExportBuilding> buildings, const std::string& complex_name) {
   const std::string crs = crs_url(common_crs(buildings, complex_name), complex_name);
   Doc d(buildings.empty() ? Eigen::Vector3d::Zero() : Eigen::Vector3d(buildings.front().offset));
   for (const ExportBuilding& b : buildings) add_building(d, b);
-  return document(d, complex_name, crs);
+  return ordered_json::parse(document(d, complex_name, crs));
 }
 
 }  // namespace jishou

@@ -155,29 +155,23 @@ std::string rms_svg(const std::vector<ComplexBuildingRow>& rows) {
   return s + "</svg>";
 }
 
-// Components finished against the run's time: one step per building of this run.
-std::string throughput_svg(const std::vector<ComplexBuildingRow>& rows, double run_seconds) {
-  std::vector<std::pair<double, int>> pts;
-  for (const auto& r : rows)
-    if (r.summary.contains("finished_at_s")) pts.push_back({r.summary["finished_at_s"].get<double>(), r.summary.value("components", 0)});
-  std::sort(pts.begin(), pts.end());
-  int total = 0;
-  for (auto& p : pts) total += p.second, p.second = total;
-  if (pts.empty() || total == 0) return "<p class=\"muted\">No building finished in this run (all resumed).</p>";
+// Components finished against the run's time (the run summary's "throughput" samples).
+std::string throughput_svg(const nlohmann::ordered_json& run) {
+  std::vector<std::pair<double, double>> pts;
+  if (run.contains("throughput"))
+    for (const auto& p : run["throughput"]) pts.push_back({p[0].get<double>(), p[1].get<double>()});
+  if (pts.empty()) return "<p class=\"muted\">No component was computed in this run (all resumed).</p>";
   constexpr int W = 640, H = 220, L = 50, B = 30, T = 10;
-  const double tmax = std::max(run_seconds, pts.back().first), sx = (W - L - 10) / std::max(1e-9, tmax), sy = double(H - B - T) / total;
+  const double tmax = std::max(1e-9, std::max(run.value("seconds", 0.0), pts.back().first)), total = std::max(1.0, pts.back().second);
+  const double sx = (W - L - 10) / tmax, sy = (H - B - T) / total;
   std::string path = fmt::format("M{} {}", L, H - B);
-  int prev = 0;
-  for (const auto& [t, c] : pts) {
-    path += fmt::format(" L{:.1f} {:.1f} L{:.1f} {:.1f}", L + t * sx, H - B - prev * sy, L + t * sx, H - B - c * sy);
-    prev = c;
-  }
+  for (const auto& [t, c] : pts) path += fmt::format(" L{:.1f} {:.1f}", L + t * sx, H - B - c * sy);
   std::string s = fmt::format("<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"{}\" height=\"{}\" role=\"img\" "
                               "aria-label=\"components finished over time\"><path d=\"{}\" fill=\"none\" stroke=\"#1f5fa8\" stroke-width=\"2\"/>",
                               W, H, path);
   s += fmt::format("<line x1=\"{0}\" x2=\"{1}\" y1=\"{2}\" y2=\"{2}\" stroke=\"#444\"/><text x=\"{3}\" y=\"{4}\" font-size=\"11\" "
-                   "text-anchor=\"middle\">run time (s), 0 – {5:.0f}</text><text x=\"4\" y=\"{6}\" font-size=\"11\">{7}</text>",
-                   L, W - 10, H - B, (W + L) / 2, H - 6, tmax, T + 10, total);
+                   "text-anchor=\"middle\">run time (s), 0 – {5:.1f}; {6:.2f} components/s</text><text x=\"4\" y=\"{7}\" font-size=\"11\">{8:.0f}</text>",
+                   L, W - 10, H - B, (W + L) / 2, H - 6, tmax, total / tmax, T + 10, total);
   return s + "</svg>";
 }
 
@@ -313,7 +307,7 @@ std::string complex_report_html(const nlohmann::ordered_json& run, const std::ve
                      run["accuracy"].value("misplaced", 0), run["accuracy"].value("false_placements", 0));
   h += "<h2>Buildings</h2>\n" + building_rows(rows);
   h += "<h2>RMS of the placed components</h2>\n" + rms_svg(rows);
-  h += "<h2>Throughput</h2>\n" + throughput_svg(rows, run.value("seconds", 0.0));
+  h += "<h2>Throughput</h2>\n" + throughput_svg(run);
   return page(name + " — jishou run report", h);
 }
 

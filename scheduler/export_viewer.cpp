@@ -102,7 +102,12 @@ std::string viewer_html(const ViewerAssets& assets, std::string_view glb, std::s
   std::string head = page.substr(0, b), tail = page.substr(b + kBundle.size());
   fill(head, tail, kGlb, base64(glb));
   fill(head, tail, kTitle, html_escape(title));
-  return head + script_safe(assets.bundle) + tail;
+  std::string out;
+  out.reserve(head.size() + assets.bundle.size() + tail.size() + 64);
+  out += head;
+  out += script_safe(assets.bundle);
+  out += tail;
+  return out;
 }
 
 }  // namespace jishou

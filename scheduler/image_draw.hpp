@@ -23,7 +23,7 @@ std::array<int, 2> text_size(const std::string& text, double scale = 0.5, int th
 void fill_box(RgbImage im, int x0, int y0, int x1, int y1, const Rgb& colour, double alpha = 1.0);
 void outline_box(RgbImage im, int x0, int y0, int x1, int y1, const Rgb& colour, int thickness = 1);
 // The image as PNG bytes (zlib level kPngCompression: a fast level, the images are small).
-inline constexpr int kPngCompression = 3;
+inline constexpr int kPngCompression = 1;
 std::string png_bytes(const std::vector<unsigned char>& rgb, int width, int height);
 void draw_line(RgbImage im, int x0, int y0, int x1, int y1, const Rgb& colour, int thickness = 1);
 

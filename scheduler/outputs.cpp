@@ -21,14 +21,6 @@ namespace jishou {
 namespace fs = std::filesystem;
 using Eigen::Vector3d;
 
-namespace {
-
-Vector3d apply(const Eigen::Matrix4d& T, const Vector3d& v) {
-  return T.topLeftCorner<3, 3>() * v + T.topRightCorner<3, 1>();
-}
-
-}  // namespace
-
 int lod_reached(double rms) {
   int best = 0;
   for (const auto& l : lod_tolerance_table())
@@ -152,32 +144,14 @@ PreviewView preview_view(const Vector3d& blo, const Vector3d& bhi, int W, int H)
   return v;
 }
 
-// The fitted templates as one scene in the frame centred on the view's centre; status per face.
-Mesh fitted_scene(const std::vector<ComponentOutcome>& comps, const MeshLookup& mesh, const Vector3d& centre,
-                  std::vector<int>& face_status) {
-  Mesh scene;
-  for (const auto& c : comps) {
-    if (!c.has_pose) continue;
-    const Mesh& m = mesh(c.code);
-    const auto base = std::uint32_t(scene.vertices.size());
-    Eigen::Matrix4d T = c.T;
-    T.topRightCorner<3, 1>() -= centre;
-    for (std::size_t i = 0; i < m.vertices.size(); ++i) scene.vertices.push_back(apply(T, m.vertex(i)).cast<float>());
-    for (const auto& fc : m.faces) {
-      scene.faces.push_back({base + fc[0], base + fc[1], base + fc[2]});
-      face_status.push_back(c.status == ComponentStatus::placed ? 0 : 1);
-    }
-  }
-  return scene;
-}
-
-// The pixels (row-major indices, ascending) under the screen boxes of `scene`'s faces (its frame
-// is centred on the view's centre).
-std::vector<std::size_t> covered_pixels(const Mesh& scene, const PreviewView& v) {
+// The pixels (row-major indices, ascending) under the screen boxes of the fitted scene's faces.
+std::vector<std::size_t> covered_pixels(const FittedScene& fs, const PreviewView& v) {
+  const Mesh& scene = fs.mesh();
+  const Vector3d shift = fs.origin() - v.centre;
   std::vector<char> mask(std::size_t(v.W) * std::size_t(v.H), 0);
   std::vector<Eigen::Vector2i> at(scene.vertices.size());
   for (std::size_t i = 0; i < scene.vertices.size(); ++i) {
-    const Vector3d d = scene.vertices[i].cast<double>();
+    const Vector3d d = scene.vertices[i].cast<double>() + shift;
     at[i] = {int(std::floor((d.dot(v.r) - v.cx) / v.px + v.W / 2.0)), int(std::floor(v.H / 2.0 - (d.dot(v.u) - v.cy) / v.px))};
   }
   for (const auto& f : scene.faces) {
@@ -191,8 +165,8 @@ std::vector<std::size_t> covered_pixels(const Mesh& scene, const PreviewView& v)
   return out;
 }
 
-void draw_scan_and_fits(std::vector<unsigned char>& rgb, const PreviewView& v, const Cloud& scan,
-                        const std::vector<ComponentOutcome>& comps, const MeshLookup& mesh, double zlo, double zrange) {
+void draw_scan_and_fits(std::vector<unsigned char>& rgb, const PreviewView& v, const Cloud& scan, const FittedScene& fs,
+                        double zlo, double zrange) {
   const std::size_t n = std::size_t(v.W) * std::size_t(v.H);
   std::vector<float> depth(n, std::numeric_limits<float>::infinity()), shade(n, 0);
   const std::size_t step = std::max<std::size_t>(1, scan.size() / kPreviewMaxPoints);
@@ -204,23 +178,21 @@ void draw_scan_and_fits(std::vector<unsigned char>& rgb, const PreviewView& v, c
     const std::size_t k = std::size_t(y) * std::size_t(v.W) + std::size_t(x);
     if (z < depth[k]) depth[k] = z, shade[k] = float(0.35 + 0.5 * (p.z() - zlo) / zrange);
   }
-  std::vector<int> face_status;
-  const Mesh scene = fitted_scene(comps, mesh, v.centre, face_status);
   std::vector<RayHit> hits(n);
-  if (!scene.faces.empty()) {
+  if (fs.scene()) {
     // Rays only where a template can be: the pixels under each face's screen box (a roof's
-    // components cover a few per cent of the image).
-    const std::vector<std::size_t> pixels = covered_pixels(scene, v);
-    EmbreeScene es(scene, "preview");
+    // components cover a few per cent of the image), in the scene's frame.
+    const std::vector<std::size_t> pixels = covered_pixels(fs, v);
+    const Vector3d shift = v.centre - fs.origin();
     std::vector<Ray> rays(pixels.size());
     for (std::size_t i = 0; i < pixels.size(); ++i) {
       const int x = int(pixels[i] % std::size_t(v.W)), y = int(pixels[i] / std::size_t(v.W));
       const double sx = (x + 0.5 - v.W / 2.0) * v.px + v.cx, sy = (v.H / 2.0 - y - 0.5) * v.px + v.cy;
-      rays[i].origin = (v.r * sx + v.u * sy - v.f * 1000.0).cast<float>();
+      rays[i].origin = (shift + v.r * sx + v.u * sy - v.f * 1000.0).cast<float>();
       rays[i].direction = v.f.cast<float>();
     }
     std::vector<RayHit> some(rays.size());
-    es.intersect(rays, some);
+    fs.scene()->intersect(rays, some);
     for (std::size_t i = 0; i < pixels.size(); ++i) hits[pixels[i]] = some[i];
   }
   const Vector3d light = Vector3d(0.3, -0.5, 0.8).normalized();
@@ -228,7 +200,7 @@ void draw_scan_and_fits(std::vector<unsigned char>& rgb, const PreviewView& v, c
     unsigned char* p = &rgb[3 * k];
     if (hits[k].hit && double(hits[k].t) - 1000.0 <= double(depth[k]) + kDepthSlackM) {
       const double lit = 0.3 + 0.7 * std::abs(hits[k].normal.cast<double>().dot(light));
-      const Rgb& col = face_status[hits[k].primitive] == 0 ? kPlacedRgb : kRejectedRgb;
+      const Rgb& col = fs.placed(hits[k].primitive) ? kPlacedRgb : kRejectedRgb;
       for (int c = 0; c < 3; ++c) p[c] = (unsigned char)std::clamp(lit * 1.15 * col[std::size_t(c)], 0.0, 255.0);
     } else if (std::isfinite(depth[k])) {
       p[0] = p[1] = p[2] = (unsigned char)std::clamp(255.0 * shade[k], 0.0, 255.0);
@@ -273,12 +245,17 @@ void draw_legend(RgbImage im, const std::vector<ComponentOutcome>& comps) {
 
 std::vector<unsigned char> render_preview(const Cloud& scan, const std::vector<ComponentOutcome>& comps,
                                           const MeshLookup& mesh, int W, int H, const PreviewLabels& labels) {
+  return render_preview(scan, comps, FittedScene(comps, mesh), W, H, labels);
+}
+
+std::vector<unsigned char> render_preview(const Cloud& scan, const std::vector<ComponentOutcome>& comps, const FittedScene& fitted,
+                                          int W, int H, const PreviewLabels& labels) {
   std::vector<unsigned char> rgb(std::size_t(W) * std::size_t(H) * 3, 255);
   if (scan.empty()) return rgb;
   const auto [llo, lhi] = scan.bounds();
   const Vector3d blo = llo, bhi = lhi;
   const PreviewView v = preview_view(blo, bhi, W, H);
-  draw_scan_and_fits(rgb, v, scan, comps, mesh, blo.z(), std::max(1e-6, bhi.z() - blo.z()));
+  draw_scan_and_fits(rgb, v, scan, fitted, blo.z(), std::max(1e-6, bhi.z() - blo.z()));
   RgbImage im{W, H, rgb};
   for (const auto& [centre, text, status] : labels.marks) {
     int x = 0, y = 0;

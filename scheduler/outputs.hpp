@@ -15,6 +15,7 @@
 #include "engine/cloud.hpp"
 #include "library/catalogue.hpp"
 #include "scheduler/building_input.hpp"
+#include "scheduler/component_views.hpp"
 
 namespace jishou {
 
@@ -45,5 +46,8 @@ struct PreviewLabels {
 // counts by status, a scale bar and `labels`' marks; deterministic.
 std::vector<unsigned char> render_preview(const Cloud& scan, const std::vector<ComponentOutcome>& comps,
                                           const MeshLookup& mesh, int width, int height, const PreviewLabels& labels = {});
+// The same with the fitted components' scene already built (the report's views share it).
+std::vector<unsigned char> render_preview(const Cloud& scan, const std::vector<ComponentOutcome>& comps, const FittedScene& fitted,
+                                          int width, int height, const PreviewLabels& labels = {});
 
 }  // namespace jishou

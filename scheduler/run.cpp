@@ -146,6 +146,7 @@ class RunNodes {
   }
 
   RunProgress progress;
+  std::vector<std::pair<double, std::size_t>> throughput;  // (run seconds, components done) at each one computed
   std::vector<nlohmann::ordered_json> summaries;
   std::size_t rows_written = 0;
   double component_seconds = 0;
@@ -202,6 +203,7 @@ class RunNodes {
     }
     current_.push_back(r.outcome);
     ++progress.components_done;
+    if (!r.from_ledger) throughput.push_back({since(t_run_), progress.components_done});
     progress.last_building.clear();
     report_progress();
   }
@@ -281,6 +283,8 @@ std::exception_ptr run_graph(RunPlan& plan, RunNodes& nodes, const RunSettings& 
   return writer_error;
 }
 
+constexpr std::size_t kThroughputSamples = 256;
+
 nlohmann::ordered_json run_summary(const RunInputs& inputs, const RunSettings& st, const RunPlan& plan,
                                    const RunNodes& nodes, long long run_id, int threads, double secs,
                                    std::size_t template_models) {
@@ -316,6 +320,12 @@ nlohmann::ordered_json run_summary(const RunInputs& inputs, const RunSettings& s
                         {"exit_code", b.value("exit_code", int(ExitCode::data))}});
   out["failed_buildings"] = failed;
   out["per_building"] = all;
+  // Components done against the run's time, at most kThroughputSamples points (the report's plot).
+  nlohmann::ordered_json tp = nlohmann::ordered_json::array();
+  const std::size_t n = nodes.throughput.size(), step = std::max<std::size_t>(1, (n + kThroughputSamples - 1) / kThroughputSamples);
+  for (std::size_t i = 0; i < n; i += step) tp.push_back({nodes.throughput[i].first, nodes.throughput[i].second});
+  if (n && (n - 1) % step) tp.push_back({nodes.throughput.back().first, nodes.throughput.back().second});
+  out["throughput"] = tp;
   return out;
 }
 

@@ -119,9 +119,11 @@ void write_run_exports(const fs::path& out, const nlohmann::ordered_json& summar
     ComplexBuildingRow row;
     row.summary = b;
     row.has_report = fs::exists(dir / "report.html");
-    if (fs::exists(dir / "placements.json"))
-      for (const auto& c : nlohmann::json::parse(read_file(dir / "placements.json"))["components"])
-        if (c.value("status", "") == "placed" && c.contains("rms_m")) row.rms_m.push_back(c["rms_m"].get<double>());
+    if (fs::exists(dir / "placements.json")) {
+      const nlohmann::json p = nlohmann::json::parse(read_file(dir / "placements.json"));
+      for (const auto& c : p.value("components", nlohmann::json::array()))
+        if (c.value("status", std::string()) == "placed" && c.contains("rms_m")) row.rms_m.push_back(c["rms_m"].get<double>());
+    }
     if (s.cityjson && fs::exists(dir / "roof.city.json")) docs.push_back(nlohmann::ordered_json::parse(read_file(dir / "roof.city.json")));
     rows.push_back(std::move(row));
   }

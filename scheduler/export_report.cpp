@@ -3,6 +3,7 @@
 #include <fmt/format.h>
 
 #include <algorithm>
+#include <cctype>
 #include <cmath>
 #include <map>
 
@@ -12,6 +13,7 @@ namespace {
 constexpr double kRmsHistogramMaxMm = 30;  // the RMS plot's last bin holds everything above
 constexpr double kRmsBinMm = 1;
 constexpr double kLodToleranceMm = 20;     // LoD 300 (drawn on the RMS plot)
+constexpr std::size_t kCodeLength = 9, kCodeLetters = 7;  // DHRDEWS01
 
 const char* kStyle = R"(<style>
 body{font-family:system-ui,"Noto Sans CJK SC","Noto Sans",sans-serif;margin:1.5em auto;max-width:1200px;color:#222;padding:0 1em}
@@ -19,7 +21,7 @@ h1{font-size:1.5em;margin-bottom:.2em}h2{font-size:1.15em;margin-top:1.6em;borde
 table{border-collapse:collapse;font-size:.86em;width:100%}th,td{border:1px solid #ddd;padding:3px 6px;text-align:left;vertical-align:top}
 th{background:#f2f2f2;position:sticky;top:0}td.n{text-align:right;font-variant-numeric:tabular-nums}
 .placed{color:#17802a;font-weight:600}.rejected{color:#c0281c;font-weight:600}.skipped{color:#8a6d00;font-weight:600}
-.ok{color:#17802a}.bad{color:#c0281c}.muted{color:#666}img.v{width:110px;height:110px;border:1px solid #ccc;margin-right:2px}
+td.pics{white-space:nowrap}.ok{color:#17802a}.bad{color:#c0281c}.muted{color:#666}img.v{width:110px;height:110px;border:1px solid #ccc;margin-right:2px}
 .cards{display:flex;gap:1em;flex-wrap:wrap}.card{border:1px solid #ddd;border-radius:6px;padding:.5em 1em;min-width:8em}
 .card b{font-size:1.5em;display:block}figure{margin:0}
 </style>)";
@@ -46,19 +48,23 @@ std::string counts_cards(int placed, int rejected, int skipped) {
                      "<div class=\"card\"><b class=\"skipped\">{}</b>skipped</div></div>\n", placed, rejected, skipped);
 }
 
-// The reasons of the non-placed components, grouped (reason_group), largest group first.
+// The first clause of a reason (up to its first ';'): the group it is counted in.
+std::string reason_head(const std::string& reason) { return reason.substr(0, reason.find(';')); }
+
+// The reasons of the non-placed components, grouped (reason_group of their first clause), largest
+// group first, each with one whole reason as its example.
 std::string reasons_section(const ExportBuilding& b) {
   std::map<std::string, std::pair<int, std::string>> groups;  // key → (count, first example)
   for (const auto& c : b.components) {
     if (c.status == ComponentStatus::placed) continue;
-    auto& g = groups[std::string(to_string(c.status)) + ": " + reason_group(c.reason)];
+    auto& g = groups[std::string(to_string(c.status)) + ": " + reason_group(reason_head(c.reason))];
     if (g.first++ == 0) g.second = c.reason;
   }
   std::vector<std::pair<std::string, std::pair<int, std::string>>> v(groups.begin(), groups.end());
   std::stable_sort(v.begin(), v.end(), [](const auto& x, const auto& y) { return x.second.first > y.second.first; });
   std::string h = "<h2>Why components were not placed</h2>\n";
   if (v.empty()) return h + "<p>Every component was placed.</p>\n";
-  h += "<table><tr><th>count</th><th>reason (numbers as #)</th><th>an example</th></tr>\n";
+  h += "<table><tr><th>count</th><th>reason (its first clause; numbers as #, codes as CODE)</th><th>an example</th></tr>\n";
   for (const auto& [key, g] : v)
     h += fmt::format("<tr><td class=\"n\">{}</td><td>{}</td><td class=\"muted\">{}</td></tr>\n", g.first, html_escape(key),
                      html_escape(g.second));
@@ -110,7 +116,7 @@ std::string component_row(const ExportBuilding& b, const ComponentOutcome& c, co
                           view, html_escape(files.views_dir));
   const std::string st = to_string(c.status);
   return fmt::format("<tr id=\"{0}\"><td>{0}</td><td>{1}</td><td>{2}<br><span class=\"muted\">{3}</span></td><td class=\"{4}\">{4}</td>"
-                     "<td>{5}</td><td class=\"n\">{6}</td><td class=\"n\">{7}</td><td class=\"n\">{8}</td><td class=\"n\">{9}</td><td>{10}</td></tr>\n",
+                     "<td>{5}</td><td class=\"n\">{6}</td><td class=\"n\">{7}</td><td class=\"n\">{8}</td><td class=\"n\">{9}</td><td class=\"pics\">{10}</td></tr>\n",
                      html_escape(c.detection), html_escape(c.code), html_escape(a["name_hanzi"].get<std::string>()),
                      html_escape(a["name_pinyin"].get<std::string>()), st, html_escape(c.reason), num(a["rms_m"], "{:.1f}", 1000),
                      num(a["coverage"], "{:.2f}"),
@@ -224,13 +230,30 @@ std::string csv_field(std::string_view text) {
   return out + "\"";
 }
 
+namespace {
+// A component code (library/codes.hpp: seven capitals, then two digits) starting at `i`.
+bool code_at(std::string_view s, std::size_t i) {
+  if (i + kCodeLength > s.size()) return false;
+  for (std::size_t k = 0; k < kCodeLength; ++k) {
+    const char ch = s[i + k];
+    if (k < kCodeLetters ? !(ch >= 'A' && ch <= 'Z') : !(ch >= '0' && ch <= '9')) return false;
+  }
+  return i + kCodeLength == s.size() || !std::isalnum(static_cast<unsigned char>(s[i + kCodeLength]));
+}
+}  // namespace
+
 std::string reason_group(std::string_view reason) {
   auto is_digit = [](char ch) { return ch >= '0' && ch <= '9'; };
   auto is_word = [&](char ch) { return is_digit(ch) || (ch >= 'A' && ch <= 'Z') || (ch >= 'a' && ch <= 'z') || ch == '_'; };
   std::string out;
   std::size_t i = 0;
   while (i < reason.size()) {
-    // A number stands alone (a code such as SARDEZS01 or an id such as d12 keeps its digits).
+    if ((i == 0 || !is_word(reason[i - 1])) && code_at(reason, i)) {
+      out += "CODE";
+      i += kCodeLength;
+      continue;
+    }
+    // A number stands alone (an id such as d12 keeps its digits).
     if (is_digit(reason[i]) && (i == 0 || !is_word(reason[i - 1]))) {
       std::size_t j = i;
       while (j < reason.size() && (is_digit(reason[j]) || ((reason[j] == '.' || reason[j] == ',') && j + 1 < reason.size() &&

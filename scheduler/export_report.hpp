@@ -17,7 +17,8 @@ namespace jishou {
 std::string html_escape(std::string_view text);
 // One CSV field: quoted (quotes doubled) when it holds a comma, quote, CR or LF.
 std::string csv_field(std::string_view text);
-// A reason with its numbers as '#': the key reasons are grouped by ("rms 0.031 m" ~ "rms 0.027 m").
+// A reason with its numbers as '#' and its component codes as CODE: the key reasons are grouped by
+// ("DHRDEZS01: rms 0.031 m" ~ "DHRDEZS02: rms 0.027 m").
 std::string reason_group(std::string_view reason);
 
 // component_attributes' columns, then truth_verdict, truth_error_m, x, y, z (survey, mm).

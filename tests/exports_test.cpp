@@ -234,7 +234,8 @@ TEST(Report, EscapingReasonGroupsAndPage) {
   EXPECT_EQ(reason_group("rms 0.031 m > 0.02 m, coverage 0.41"), "rms # m > # m, coverage #");
   EXPECT_EQ(reason_group("rms 0.027 m > 0.02 m, coverage 0.5"), reason_group("rms 0.031 m > 0.02 m, coverage 0.41"));
   EXPECT_EQ(reason_group("d12 at 1,250 points"), "d12 at # points");  // ids and codes keep their digits
-  EXPECT_EQ(reason_group("no type passed (SARDEZS01: only 9 points, 3D)"), "no type passed (SARDEZS01: only # points, 3D)");
+  EXPECT_EQ(reason_group("no type passed (SARDEZS01: only 9 points, 3D)"), "no type passed (CODE: only # points, 3D)");
+  EXPECT_EQ(reason_group("XSARDEZS01 SARDEZS012"), "XSARDEZS01 SARDEZS012");  // not codes: longer words
   EXPECT_EQ(reason_group("0.93× the grade"), "#× the grade");
   Fixture f;
   nlohmann::ordered_json pj = {{"detections_from", "given"},
@@ -248,7 +249,7 @@ TEST(Report, EscapingReasonGroupsAndPage) {
   EXPECT_NE(html.find("src=\"report/d0_front.png\""), std::string::npos);
   EXPECT_EQ(html.find("src=\"report/d3_front.png\""), std::string::npos);  // the skipped one has no pictures
   EXPECT_NE(html.find("1.030×"), std::string::npos);
-  EXPECT_NE(html.find("too sparse for an LoD fit: at most # points (need #)"), std::string::npos);
+  EXPECT_NE(html.find("skipped: too sparse for an LoD fit: at most # points (need #)"), std::string::npos);
 }
 
 TEST(Viewer, Base64AndPageFilling) {

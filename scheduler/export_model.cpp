@@ -1,9 +1,8 @@
 #include "scheduler/export_model.hpp"
 
-#include <Eigen/Geometry>
-#include <Eigen/SVD>
 #include <algorithm>
 
+#include "engine/similarity.hpp"
 #include "library/sha256.hpp"
 
 namespace jishou {
@@ -78,14 +77,7 @@ Eigen::Matrix3d fit_rotation(const ComponentOutcome& c) {
   Eigen::Matrix3d A = c.T.topLeftCorner<3, 3>();
   for (int k = 0; k < 3; ++k)
     if (c.scale(k) > 0) A.col(k) /= c.scale(k);
-  const Eigen::JacobiSVD<Eigen::Matrix3d> svd(A, Eigen::ComputeFullU | Eigen::ComputeFullV);
-  Eigen::Matrix3d R = svd.matrixU() * svd.matrixV().transpose();
-  if (R.determinant() < 0) {
-    Eigen::Matrix3d U = svd.matrixU();
-    U.col(2) = -U.col(2);
-    R = U * svd.matrixV().transpose();
-  }
-  return R;
+  return nearest_rotation(A);
 }
 
 Eigen::Matrix4d local_transform(const ComponentOutcome& c, const Eigen::Vector3d& offset) {

@@ -101,7 +101,7 @@ TEST_F(Deliverables, EveryFileIsWritten) {
 }
 
 TEST_F(Deliverables, GlbPassesTheKhronosValidator) {
-  if (!have_node()) GTEST_SKIP() << "node not on PATH";
+  ASSERT_TRUE(have_node()) << "node is not on PATH: scripts/setup.sh installs it (the validators run under it)";
   for (const char* b : {"hall", "pavilion"}) {
     const fs::path expect = out() / fmt::format("{}-glb-expect.json", b);
     const bool roof = std::string(b) == "pavilion";
@@ -142,7 +142,7 @@ nlohmann::json ifc_expectations(const nlohmann::json& p) {
 }
 
 TEST_F(Deliverables, IfcReadsBackWithWebIfcAndEveryReferenceResolves) {
-  if (!have_node()) GTEST_SKIP() << "node not on PATH";
+  ASSERT_TRUE(have_node()) << "node is not on PATH: scripts/setup.sh installs it (the validators run under it)";
   for (const char* b : {"hall", "pavilion"}) {
     const fs::path expect = out() / fmt::format("{}-ifc-expect.json", b);
     write_text_atomic(expect, ifc_expectations(placements(b)).dump());
@@ -154,7 +154,7 @@ TEST_F(Deliverables, IfcReadsBackWithWebIfcAndEveryReferenceResolves) {
 }
 
 TEST_F(Deliverables, CityJsonPassesTheOfficialSchemas) {
-  if (!have_node()) GTEST_SKIP() << "node not on PATH";
+  ASSERT_TRUE(have_node()) << "node is not on PATH: scripts/setup.sh installs it (the validators run under it)";
   for (const char* b : {"hall", "pavilion"}) {
     const auto p = placements(b);
     nlohmann::json inst = nlohmann::json::array();
@@ -174,8 +174,8 @@ TEST_F(Deliverables, CityJsonPassesTheOfficialSchemas) {
 }
 
 TEST_F(Deliverables, ViewerLoadsInHeadlessChromium) {
-  if (!have_node() || std::system("command -v chromium-headless-shell > /dev/null") != 0)
-    GTEST_SKIP() << "node or chromium-headless-shell missing (scripts/setup.sh installs them)";
+  ASSERT_TRUE(have_node()) << "node is not on PATH: scripts/setup.sh installs it (the validators run under it)";
+  ASSERT_EQ(std::system("command -v chromium-headless-shell > /dev/null"), 0) << "chromium-headless-shell missing: scripts/setup.sh installs it";
   const auto p = placements("hall");
   std::string first;
   for (const auto& c : p["components"])
@@ -231,8 +231,6 @@ TEST(DeliverablesInput, MissingViewerAssetsAreSaidBeforeAnyWork) {
   TempDir dir;
   const auto s = run_cli(fmt::format("synth --roof-type SF --grade 1 --seed 3 --no-tile-ends --id b --out {}", q(dir / "b")));
   ASSERT_EQ(s.exit_code, 0) << s.err;
-  const auto r = run_cli(fmt::format("run {} --out {}", q(dir / "b"), q(dir / "o")) + " ; true");
-  (void)r;
   const std::string cmd = fmt::format("JISHOU_WEB_DIR={} '{}' run {} --out {} > /dev/null 2> {}", q(dir / "nowhere"), test::cli_path(),
                                       q(dir / "b"), q(dir / "o2"), q(dir / "err"));
   const int st = std::system(cmd.c_str());

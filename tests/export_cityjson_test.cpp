@@ -321,7 +321,7 @@ ordered_json expectation(const Scene& s, std::size_t buildings, std::size_t inst
 }
 
 TEST(ExportCityjson, OfficialSchemaAndChecks) {
-  if (std::system("command -v node >/dev/null 2>&1") != 0) GTEST_SKIP() << "node is not installed";
+  ASSERT_EQ(std::system("command -v node >/dev/null 2>&1"), 0) << "node is not on PATH: scripts/setup.sh installs it (the validators run under it)";
   TempDir tmp;
   Scene a("A", kOffset, 0);
   Scene b("B", kOffset + Eigen::Vector3d(300, -200, -3), 0.25);

@@ -384,7 +384,7 @@ nlohmann::json expectation(const Fixture& f, bool baked) {
 }
 
 TEST(IfcWebIfc, MappedAndBakedPassTheChecker) {
-  if (!have_node()) GTEST_SKIP() << "node is not on PATH";
+  ASSERT_TRUE(have_node()) << "node is not on PATH: scripts/setup.sh installs it (the validators run under it)";
   Fixture f;
   TempDir dir;
   for (const bool baked : {false, true}) {
@@ -399,7 +399,7 @@ TEST(IfcWebIfc, MappedAndBakedPassTheChecker) {
 }
 
 TEST(IfcWebIfc, CheckerCatchesCorruption) {
-  if (!have_node()) GTEST_SKIP() << "node is not on PATH";
+  ASSERT_TRUE(have_node()) << "node is not on PATH: scripts/setup.sh installs it (the validators run under it)";
   Fixture f;
   TempDir dir;
   const std::string good = ifc_text(f.b);

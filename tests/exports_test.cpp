@@ -143,7 +143,7 @@ TEST(Gltf, YUpRootLocalFrameAndExtras) {
 }
 
 TEST(Gltf, ScanPointsAndRoofBodyPassTheKhronosValidator) {
-  if (!have_node()) GTEST_SKIP() << "node not on PATH";
+  ASSERT_TRUE(have_node()) << "node is not on PATH: scripts/setup.sh installs it (the validators run under it)";
   Fixture f;
   Cloud scan;
   scan.origin = kOffset;

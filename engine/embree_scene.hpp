@@ -1,6 +1,7 @@
-// Embree 3 ray casting against a Mesh: RAII device + scene, Embree errors turned into exceptions.
-// Rays live in the mesh's LOCAL frame (mesh.vertices, i.e. full coordinates minus mesh.origin).
-// After construction every query is const and safe to call from many threads at once.
+// Embree 3 ray casting against a Mesh, or against many placed copies of a few meshes (instances):
+// RAII device + scene, Embree errors turned into exceptions. Rays of an EmbreeScene live in the
+// mesh's LOCAL frame (mesh.vertices, i.e. full coordinates minus mesh.origin). After
+// construction every query is const and safe to call from many threads at once.
 #pragma once
 #include <Eigen/Core>
 #include <cstdint>
@@ -30,8 +31,9 @@ struct Ray {
 struct RayHit {
   bool hit = false;
   float t = std::numeric_limits<float>::infinity();  // hit = origin + t * direction
-  std::uint32_t primitive = 0;                       // face index into mesh.faces
-  Eigen::Vector3f normal = Eigen::Vector3f::Zero();  // unit (v1-v0)x(v2-v0) of that face, not flipped
+  std::uint32_t primitive = 0;                       // face index into mesh.faces (of the instance's prototype)
+  std::uint32_t instance = 0;                        // the instance hit (EmbreeInstances); 0 for an EmbreeScene
+  Eigen::Vector3f normal = Eigen::Vector3f::Zero();  // unit (v1-v0)x(v2-v0) of that face, not flipped (scene frame)
 };
 
 // Throws DataError("NAME: problem") for a mesh with no faces, an out-of-range index, a non-finite
@@ -39,10 +41,7 @@ struct RayHit {
 class EmbreeScene {
  public:
   // `device_config` is passed to rtcNewDevice (e.g. "threads=1"); empty for the defaults.
-  // `quick_build`: Embree's low build quality (a faster build, slower rays) for a scene built once
-  // and traced with few rays, such as a picture's.
-  explicit EmbreeScene(const Mesh& mesh, const std::string& name = "mesh", const std::string& device_config = "",
-                       bool quick_build = false);
+  explicit EmbreeScene(const Mesh& mesh, const std::string& name = "mesh", const std::string& device_config = "");
   ~EmbreeScene();
   EmbreeScene(EmbreeScene&&) noexcept;
   EmbreeScene& operator=(EmbreeScene&&) noexcept;
@@ -52,6 +51,38 @@ class EmbreeScene {
   RayHit intersect(const Ray& ray) const;
   // Closest hits of many rays, in parallel (oneTBB); hits.size() must equal rays.size().
   void intersect(std::span<const Ray> rays, std::span<RayHit> hits) const;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+// Placed copies of a few prototype meshes as one two-level scene: each prototype's hierarchy is
+// built once however many times it is placed (a building's components share a dozen templates).
+// Rays live in the scene's frame; an instance maps its prototype's FULL coordinates into it.
+class EmbreeInstances {
+ public:
+  struct Instance {
+    std::uint32_t prototype = 0;
+    Eigen::Matrix<double, 3, 4> transform = Eigen::Matrix<double, 3, 4>::Identity();  // [A | t]: p -> A p + t
+  };
+  // Throws as EmbreeScene does for a bad prototype (named NAME:PROTOTYPE-INDEX), UsageError for an
+  // instance of a missing prototype or a singular or non-finite transform.
+  EmbreeInstances(std::span<const Mesh* const> prototypes, std::span<const Instance> instances,
+                  const std::string& name = "instances");
+  ~EmbreeInstances();
+  EmbreeInstances(EmbreeInstances&&) noexcept;
+  EmbreeInstances& operator=(EmbreeInstances&&) noexcept;
+
+  std::size_t instances() const;
+  // Closest hit: `instance` and `primitive` (a face of its prototype), the normal in the scene's frame.
+  RayHit intersect(const Ray& ray) const;
+  // Closest hits of many rays, in parallel (oneTBB) streams of neighbours in the order given;
+  // hits.size() must equal rays.size().
+  void intersect(std::span<const Ray> rays, std::span<RayHit> hits) const;
+  // The same hits on the calling thread as one coherent stream (rays of a picture, side by side:
+  // Embree traces them in packets where its build has them).
+  void intersect_coherent(std::span<const Ray> rays, std::span<RayHit> hits) const;
 
  private:
   struct Impl;

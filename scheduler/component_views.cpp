@@ -4,6 +4,8 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <map>
+#include <string>
 
 #include "engine/embree_scene.hpp"
 #include "scheduler/export_model.hpp"
@@ -46,22 +48,32 @@ Camera make_camera(const Vector3d& centre, const Vector3d& f, const Vector3d& up
 }  // namespace
 
 FittedScene::FittedScene(std::span<const ComponentOutcome> comps, const MeshLookup& mesh) {
-  bool first = true;
-  for (const auto& c : comps) {
+  std::vector<const Mesh*> prototypes;
+  std::map<std::string, std::uint32_t> prototype_of;
+  std::vector<EmbreeInstances::Instance> instances;
+  for (std::size_t i = 0; i < comps.size(); ++i) {
+    const ComponentOutcome& c = comps[i];
     if (!c.has_pose || c.status == ComponentStatus::skipped) continue;
-    if (first) origin_ = c.T.topRightCorner<3, 1>(), first = false;
-    const Mesh& m = mesh(c.code);
-    const auto base = std::uint32_t(mesh_.vertices.size());
-    for (std::size_t i = 0; i < m.vertices.size(); ++i)
-      mesh_.vertices.push_back((c.T.topLeftCorner<3, 3>() * m.vertex(i) + c.T.topRightCorner<3, 1>() - origin_).cast<float>());
-    for (const auto& f : m.faces) {
-      mesh_.faces.push_back({base + f[0], base + f[1], base + f[2]});
-      placed_.push_back(c.status == ComponentStatus::placed);
+    if (fitted_.empty()) origin_ = c.T.topRightCorner<3, 1>();
+    const auto [it, fresh] = prototype_of.try_emplace(c.code, std::uint32_t(prototypes.size()));
+    if (fresh) prototypes.push_back(&mesh(c.code));
+    const Mesh& m = *prototypes[it->second];
+    EmbreeInstances::Instance in;
+    in.prototype = it->second;
+    in.transform.leftCols<3>() = c.T.topLeftCorner<3, 3>();
+    in.transform.col(3) = c.T.topRightCorner<3, 1>() - origin_;
+    instances.push_back(in);
+    Fitted f{i, c.status == ComponentStatus::placed, Vector3d::Constant(INFINITY), Vector3d::Constant(-INFINITY)};
+    const auto [lo, hi] = m.local_bounds();
+    for (int k = 0; k < 8; ++k) {  // the corners of the template's box, placed
+      const Vector3d corner(k & 1 ? hi.x() : lo.x(), k & 2 ? hi.y() : lo.y(), k & 4 ? hi.z() : lo.z());
+      const Vector3d p = in.transform.leftCols<3>() * (m.origin + corner) + in.transform.col(3);
+      f.lo = f.lo.cwiseMin(p), f.hi = f.hi.cwiseMax(p);
     }
+    fitted_.push_back(f);
   }
-  if (!mesh_.faces.empty()) scene_ = std::make_unique<EmbreeScene>(mesh_, "fitted components", "", true);
+  if (!instances.empty()) scene_ = std::make_unique<EmbreeInstances>(prototypes, instances, "fitted components");
 }
-
 
 namespace {
 
@@ -86,26 +98,44 @@ std::vector<unsigned char> render(const Camera& cam, const std::vector<Vector3d>
       rgb[3 * k] = rgb[3 * k + 1] = rgb[3 * k + 2] = (unsigned char)std::lround(40 + 150 * t);  // near dark
     }
   if (!scene.scene()) return rgb;
-  std::vector<Ray> rays(std::size_t(n) * std::size_t(n));
+  // Rays only at the pixels under a fitted template's screen box (the crop's own template covers
+  // about a third of the picture), in the scene's frame.
   const Vector3d centre = cam.centre + frame_origin - scene.origin();
+  std::vector<char> under(std::size_t(n) * std::size_t(n), 0);
+  for (const FittedScene::Fitted& f : scene.fitted()) {
+    double xlo = INFINITY, xhi = -INFINITY, ylo = INFINITY, yhi = -INFINITY;
+    for (int k = 0; k < 8; ++k) {
+      const Vector3d d = Vector3d(k & 1 ? f.hi.x() : f.lo.x(), k & 2 ? f.hi.y() : f.lo.y(), k & 4 ? f.hi.z() : f.lo.z()) - centre;
+      const double x = d.dot(cam.r) / cam.px + n / 2.0, y = n / 2.0 - d.dot(cam.u) / cam.px;
+      xlo = std::min(xlo, x), xhi = std::max(xhi, x), ylo = std::min(ylo, y), yhi = std::max(yhi, y);
+    }
+    if (xhi < 0 || yhi < 0 || xlo >= n || ylo >= n) continue;
+    for (int y = std::max(0, int(ylo)); y <= std::min(n - 1, int(yhi)); ++y)
+      for (int x = std::max(0, int(xlo)); x <= std::min(n - 1, int(xhi)); ++x) under[std::size_t(y) * std::size_t(n) + std::size_t(x)] = 1;
+  }
+  std::vector<Ray> rays;
+  std::vector<std::size_t> at;
   for (int y = 0; y < n; ++y)
     for (int x = 0; x < n; ++x) {
-      Ray& ray = rays[std::size_t(y) * std::size_t(n) + std::size_t(x)];
+      const std::size_t k = std::size_t(y) * std::size_t(n) + std::size_t(x);
+      if (!under[k]) continue;
+      Ray& ray = rays.emplace_back();
       const Vector3d o = centre + cam.r * ((x + 0.5 - n / 2.0) * cam.px) + cam.u * ((n / 2.0 - y - 0.5) * cam.px) - cam.f * kRayBackoffM;
       ray.origin = o.cast<float>();
       ray.direction = cam.f.cast<float>();
       ray.tnear = float(kRayBackoffM - crop_half);
       ray.tfar = float(kRayBackoffM + crop_half);
+      at.push_back(k);
     }
-  // One ray at a time: the views themselves run in parallel (a nested parallel loop per view
-  // costs more than it gains at this size).
-  std::vector<RayHit> hits(rays.size());
-  for (std::size_t k = 0; k < rays.size(); ++k) hits[k] = scene.scene()->intersect(rays[k]);
+  // On this thread, as one coherent stream: the views themselves run in parallel.
+  std::vector<RayHit> some(rays.size()), hits(under.size());
+  scene.scene()->intersect_coherent(rays, some);
+  for (std::size_t i = 0; i < at.size(); ++i) hits[at[i]] = some[i];
   const Vector3d light = (-cam.f + 0.5 * cam.u + 0.3 * cam.r).normalized();
   const double col[2][3] = {{0.95, 0.2, 0.15}, {0.2, 0.8, 0.25}};
   for (std::size_t k = 0; k < hits.size(); ++k) {
     if (!hits[k].hit) continue;
-    const double* c = col[scene.placed(hits[k].primitive) ? 1 : 0];
+    const double* c = col[scene.placed(hits[k]) ? 1 : 0];
     const double lit = 0.35 + 0.65 * std::abs(hits[k].normal.cast<double>().dot(light));
     for (int ch = 0; ch < 3; ++ch)
       rgb[3 * k + std::size_t(ch)] = (unsigned char)std::lround(

@@ -48,22 +48,26 @@ struct ComponentViews {
   std::size_t crop_points = 0;            // scan points drawn
 };
 
-// Every fitted component of a building (placed or rejected, with a pose) as one Embree scene, built
-// once for the preview and the report's views: each view casts its rays through its crop only,
-// so neighbours inside the crop show too.
+// Every fitted component of a building (placed or rejected, with a pose) as one Embree scene of
+// template instances (each template's hierarchy built once), built once for the preview and the
+// report's views: each view casts its rays through its crop only, so neighbours inside show too.
 class FittedScene {
  public:
+  struct Fitted {
+    std::size_t component = 0;  // index into the components given
+    bool placed = false;
+    Eigen::Vector3d lo, hi;     // the fitted template's box, survey − origin()
+  };
   FittedScene(std::span<const ComponentOutcome> comps, const MeshLookup& mesh);
-  const Eigen::Vector3d& origin() const { return origin_; }   // the mesh's floats are survey − origin
-  const Mesh& mesh() const { return mesh_; }
-  bool placed(std::uint32_t face) const { return placed_[face] != 0; }
-  const EmbreeScene* scene() const { return scene_.get(); }   // null when nothing is fitted
+  const Eigen::Vector3d& origin() const { return origin_; }   // the scene's frame is survey − origin
+  const std::vector<Fitted>& fitted() const { return fitted_; }  // one per instance, in component order
+  bool placed(const RayHit& hit) const { return fitted_[hit.instance].placed; }
+  const EmbreeInstances* scene() const { return scene_.get(); }  // null when nothing is fitted
 
  private:
   Eigen::Vector3d origin_ = Eigen::Vector3d::Zero();
-  Mesh mesh_;
-  std::vector<unsigned char> placed_;
-  std::unique_ptr<EmbreeScene> scene_;
+  std::vector<Fitted> fitted_;
+  std::unique_ptr<EmbreeInstances> scene_;
 };
 
 // `c`'s views (`tmpl` its template, for the crop); `columns` (of `scan`) speeds the crop up.

@@ -4,6 +4,7 @@
 #include <fmt/ranges.h>
 
 #include <algorithm>
+#include <charconv>
 #include <array>
 #include <cmath>
 #include <cstdint>
@@ -63,6 +64,27 @@ struct TripleHash {
   }
 };
 
+// "x,y,z" appended to `out`: integers, or (template vertices, on a micrometre grid) doubles in the
+// shortest fixed-point text that reads back the same; std::to_chars, no format string to parse:
+// the templates' numbers are most of a document.
+void append_triple(std::string& out, const IVec& v) {
+  char buf[24];
+  for (std::size_t k = 0; k < 3; ++k) {
+    if (k) out += ',';
+    out.append(buf, std::size_t(std::to_chars(buf, buf + sizeof buf, v[k]).ptr - buf));
+  }
+}
+void append_triple(std::string& out, const std::array<std::size_t, 3>& v) {
+  append_triple(out, IVec{std::int64_t(v[0]), std::int64_t(v[1]), std::int64_t(v[2])});
+}
+void append_triple(std::string& out, const RVec& v) {
+  char buf[512];  // the longest fixed text of a double (~310 digits) fits
+  for (std::size_t k = 0; k < 3; ++k) {
+    if (k) out += ',';
+    out.append(buf, std::size_t(std::to_chars(buf, buf + sizeof buf, v[k], std::chars_format::fixed).ptr - buf));
+  }
+}
+
 class VertexPool {
  public:
   explicit VertexPool(const Eigen::Vector3d& translate) : translate_(translate) {}
@@ -83,7 +105,11 @@ class VertexPool {
   // "[[x,y,z],…]" (written as text: a JSON tree of every vertex costs more than the rest).
   std::string text() const {
     std::string out = "[";
-    for (std::size_t i = 0; i < list_.size(); ++i) fmt::format_to(std::back_inserter(out), "{}[{},{},{}]", i ? "," : "", list_[i][0], list_[i][1], list_[i][2]);
+    for (std::size_t i = 0; i < list_.size(); ++i) {
+      out += i ? ",[" : "[";
+      append_triple(out, list_[i]);
+      out += ']';
+    }
     return out + "]";
   }
 
@@ -113,15 +139,24 @@ class TemplatePool {
   // The "geometry-templates" object as text (its triangles are most of the document).
   std::string text() const {
     std::string out = "{\"templates\":[";
-    auto it = std::back_inserter(out);
     for (std::size_t t = 0; t < recs_.size(); ++t) {
-      fmt::format_to(it, "{}{{\"type\":\"MultiSurface\",\"lod\":\"{}\",\"boundaries\":[", t ? "," : "", kTemplateLod);
+      out += t ? ",{\"type\":\"MultiSurface\",\"lod\":\"" : "{\"type\":\"MultiSurface\",\"lod\":\"";
+      out += kTemplateLod;
+      out += "\",\"boundaries\":[";
       const auto& tris = recs_[t].triangles;
-      for (std::size_t f = 0; f < tris.size(); ++f) fmt::format_to(it, "{}[[{},{},{}]]", f ? "," : "", tris[f][0], tris[f][1], tris[f][2]);
+      for (std::size_t f = 0; f < tris.size(); ++f) {
+        out += f ? ",[[" : "[[";
+        append_triple(out, tris[f]);
+        out += "]]";
+      }
       out += "]}";
     }
     out += "],\"vertices-templates\":[";
-    for (std::size_t i = 0; i < verts_.size(); ++i) fmt::format_to(it, "{}[{},{},{}]", i ? "," : "", verts_[i][0], verts_[i][1], verts_[i][2]);
+    for (std::size_t i = 0; i < verts_.size(); ++i) {
+      out += i ? ",[" : "[";
+      append_triple(out, verts_[i]);
+      out += ']';
+    }
     return out + "]}";
   }
 

@@ -189,6 +189,7 @@ class IfcWriter {
   }
   std::string guid(std::string_view kind, std::string_view name = {}) { return f_.guid(stable_key(b_, kind, name)); }
   std::string coords(const Vector3d& p, std::string_view what) const;
+  void append_coords(std::string& out, const Vector3d& p, std::string_view what) const;
   int point(const Vector3d& p, std::string_view what) { return f_.add("IFCCARTESIANPOINT", coords(p, what)); }
   std::string header() const;
   void write_units();
@@ -234,8 +235,19 @@ std::string IfcWriter::str(std::string_view field, std::string_view text) const 
 }
 
 std::string IfcWriter::coords(const Vector3d& p, std::string_view what) const {
+  std::string out;
+  append_coords(out, p, what);
+  return out;
+}
+
+void IfcWriter::append_coords(std::string& out, const Vector3d& p, std::string_view what) const {
   if (!p.allFinite()) throw DataError(f_.where(), fmt::format("{}: coordinates are not finite", what));
-  return fmt::format("({},{},{})", ifc_real(p.x()), ifc_real(p.y()), ifc_real(p.z()));
+  out += '(';
+  for (int k = 0; k < 3; ++k) {
+    if (k) out += ',';
+    append_ifc_real(out, p(k));
+  }
+  out += ')';
 }
 
 std::string IfcWriter::header() const {
@@ -317,15 +329,23 @@ int IfcWriter::faceset(const std::vector<Vector3d>& pts, const std::vector<std::
   std::string list = "(";
   for (std::size_t i = 0; i < pts.size(); ++i) {
     if (i) list += ',';
-    list += coords(pts[i], what);
+    append_coords(list, pts[i], what);
   }
-  const int points = f_.add("IFCCARTESIANPOINTLIST3D", list + ")");
+  list += ')';
+  const int points = f_.add("IFCCARTESIANPOINTLIST3D", list);
   std::string index = "(";
+  char buf[16];
   for (std::size_t i = 0; i < faces.size(); ++i) {
     const auto& t = faces[i];
     if (std::max({t[0], t[1], t[2]}) >= pts.size())
       throw DataError(f_.where(), fmt::format("{}: face {} has an index beyond its {} vertices", what, i, pts.size()));
-    index += fmt::format("{}({},{},{})", i ? "," : "", t[0] + 1, t[1] + 1, t[2] + 1);  // STEP lists are 1-based
+    index += i ? ",(" : "(";
+    for (std::size_t k = 0; k < 3; ++k) {  // STEP lists are 1-based
+      if (k) index += ',';
+      const auto r = std::to_chars(buf, buf + sizeof buf, t[k] + 1);
+      index.append(buf, std::size_t(r.ptr - buf));
+    }
+    index += ')';
   }
   index += ")";
   return f_.add("IFCTRIANGULATEDFACESET", fmt::format("#{},$,{},{},$", points, is_closed(faces) ? ".T." : ".F.", index));
@@ -498,20 +518,29 @@ std::string ifc_guid(std::string_view hex32) {
   return out;
 }
 
-std::string ifc_real(double v) {
+void append_ifc_real(std::string& out, double v) {
   if (!std::isfinite(v)) throw DataError(fmt::format("real {}: not finite", v));
   if (v == 0) v = 0;  // −0 prints as 0
   char buf[512];      // the longest fixed text of a double (~310 digits) fits
+  const char* const b = buf;
   auto r = std::to_chars(buf, buf + sizeof buf, v, std::chars_format::fixed);
-  std::string s(buf, r.ptr);
-  if (r.ec != std::errc{} || s.size() > kMaxFixedChars) {
-    r = std::to_chars(buf, buf + sizeof buf, v, std::chars_format::scientific);
-    s.assign(buf, r.ptr);
+  if (r.ec == std::errc{} && std::size_t(r.ptr - b) <= kMaxFixedChars) {
+    out.append(b, std::size_t(r.ptr - b));
+    if (std::find(b, static_cast<const char*>(r.ptr), '.') == r.ptr) out += '.';  // STEP reals need the point
+    return;
   }
-  const std::size_t e = s.find('e');
-  std::string mantissa = s.substr(0, e);
-  if (mantissa.find('.') == std::string::npos) mantissa += '.';  // STEP reals need the point
-  return e == std::string::npos ? mantissa : mantissa + "E" + s.substr(e + 1);
+  r = std::to_chars(buf, buf + sizeof buf, v, std::chars_format::scientific);
+  const char* e = std::find(b, static_cast<const char*>(r.ptr), 'e');
+  out.append(b, std::size_t(e - b));
+  if (std::find(b, e, '.') == e) out += '.';
+  out += 'E';
+  out.append(e + 1, std::size_t(r.ptr - (e + 1)));
+}
+
+std::string ifc_real(double v) {
+  std::string s;
+  append_ifc_real(s, v);
+  return s;
 }
 
 std::string ifc_text(const ExportBuilding& b, const IfcSettings& s) { return IfcWriter(b, s).run(); }

@@ -29,5 +29,7 @@ std::string ifc_string(std::string_view utf8);
 std::string ifc_guid(std::string_view hex32);
 // A STEP real: shortest text that reads back to the same double, always with a '.' ("1.", "1.E-05").
 std::string ifc_real(double v);
+// ifc_real(v) appended to `out` (no temporaries: the templates' point lists are most of a file).
+void append_ifc_real(std::string& out, double v);
 
 }  // namespace jishou

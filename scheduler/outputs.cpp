@@ -144,18 +144,18 @@ PreviewView preview_view(const Vector3d& blo, const Vector3d& bhi, int W, int H)
   return v;
 }
 
-// The pixels (row-major indices, ascending) under the screen boxes of the fitted scene's faces.
+// The pixels (row-major indices, ascending) under the screen boxes of the fitted templates' boxes.
 std::vector<std::size_t> covered_pixels(const FittedScene& fs, const PreviewView& v) {
-  const Mesh& scene = fs.mesh();
   const Vector3d shift = fs.origin() - v.centre;
   std::vector<char> mask(std::size_t(v.W) * std::size_t(v.H), 0);
-  std::vector<Eigen::Vector2i> at(scene.vertices.size());
-  for (std::size_t i = 0; i < scene.vertices.size(); ++i) {
-    const Vector3d d = scene.vertices[i].cast<double>() + shift;
-    at[i] = {int(std::floor((d.dot(v.r) - v.cx) / v.px + v.W / 2.0)), int(std::floor(v.H / 2.0 - (d.dot(v.u) - v.cy) / v.px))};
-  }
-  for (const auto& f : scene.faces) {
-    const Eigen::Vector2i lo = at[f[0]].cwiseMin(at[f[1]]).cwiseMin(at[f[2]]), hi = at[f[0]].cwiseMax(at[f[1]]).cwiseMax(at[f[2]]);
+  for (const FittedScene::Fitted& f : fs.fitted()) {
+    Eigen::Vector2i lo = Eigen::Vector2i::Constant(std::numeric_limits<int>::max()), hi = -lo;
+    for (int k = 0; k < 8; ++k) {
+      const Vector3d d = Vector3d(k & 1 ? f.hi.x() : f.lo.x(), k & 2 ? f.hi.y() : f.lo.y(), k & 4 ? f.hi.z() : f.lo.z()) + shift;
+      const Eigen::Vector2i at(int(std::floor((d.dot(v.r) - v.cx) / v.px + v.W / 2.0)),
+                               int(std::floor(v.H / 2.0 - (d.dot(v.u) - v.cy) / v.px)));
+      lo = lo.cwiseMin(at), hi = hi.cwiseMax(at);
+    }
     for (int y = std::max(0, lo.y() - 1); y <= std::min(v.H - 1, hi.y() + 1); ++y)
       for (int x = std::max(0, lo.x() - 1); x <= std::min(v.W - 1, hi.x() + 1); ++x) mask[std::size_t(y) * std::size_t(v.W) + std::size_t(x)] = 1;
   }
@@ -200,7 +200,7 @@ void draw_scan_and_fits(std::vector<unsigned char>& rgb, const PreviewView& v, c
     unsigned char* p = &rgb[3 * k];
     if (hits[k].hit && double(hits[k].t) - 1000.0 <= double(depth[k]) + kDepthSlackM) {
       const double lit = 0.3 + 0.7 * std::abs(hits[k].normal.cast<double>().dot(light));
-      const Rgb& col = fs.placed(hits[k].primitive) ? kPlacedRgb : kRejectedRgb;
+      const Rgb& col = fs.placed(hits[k]) ? kPlacedRgb : kRejectedRgb;
       for (int c = 0; c < 3; ++c) p[c] = (unsigned char)std::clamp(lit * 1.15 * col[std::size_t(c)], 0.0, 255.0);
     } else if (std::isfinite(depth[k])) {
       p[0] = p[1] = p[2] = (unsigned char)std::clamp(255.0 * shade[k], 0.0, 255.0);

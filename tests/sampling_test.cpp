@@ -163,6 +163,92 @@ TEST(EmbreeScene, BadMeshesAndEmbreeFailuresThrow) {
   }
 }
 
+// Two prototypes, three instances (one of them rotated and scaled per axis): each ray hits the
+// instance the geometry puts in front, at the distance and with the normal the transform gives,
+// the same one ray at a time, in a coherent stream and in parallel.
+TEST(EmbreeInstances, HitsCarryTheInstanceTheFaceAndTheSceneFrameNormal) {
+  const Mesh box = test::cube_mesh(0.5f, Eigen::Vector3d(10, 0, 0));  // full coordinates around (10, 0, 0)
+  const Mesh ball = icosphere(2, 0.5f);
+  const std::vector<const Mesh*> protos = {&box, &ball};
+  std::vector<EmbreeInstances::Instance> inst(3);
+  inst[0].prototype = 0;  // the box moved back to the origin: [-0.5, 0.5]^3
+  inst[0].transform.col(3) = Eigen::Vector3d(-10, 0, 0);
+  inst[1].prototype = 1;  // the ball at x = 5
+  inst[1].transform.col(3) = Eigen::Vector3d(5, 0, 0);
+  // The box turned 90° about z and stretched 2× along its own x (which becomes y), at y = 10.
+  const Eigen::Matrix3d R = Eigen::AngleAxisd(M_PI / 2, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  inst[2].prototype = 0;
+  inst[2].transform.leftCols<3>() = R * Eigen::Vector3d(2, 1, 1).asDiagonal();
+  inst[2].transform.col(3) = R * Eigen::Vector3d(2, 1, 1).asDiagonal() * Eigen::Vector3d(-10, 0, 0) + Eigen::Vector3d(0, 10, 0);
+  const EmbreeInstances scene(protos, inst, "two shapes");
+  EXPECT_EQ(scene.instances(), 3u);
+  const float tol = 1e-5f;  // float vertices of unit size, one transform
+  Ray r;
+  r.origin = Eigen::Vector3f(3, 0, 0);
+  r.direction = Eigen::Vector3f(-1, 0, 0);
+  RayHit h = scene.intersect(r);
+  ASSERT_TRUE(h.hit);
+  EXPECT_EQ(h.instance, 0u);
+  EXPECT_NEAR(h.t, 2.5f, tol);
+  EXPECT_LT((h.normal - Eigen::Vector3f::UnitX()).norm(), tol);
+  r.direction = Eigen::Vector3f(1, 0, 0);  // the ball's near side at x = 4.5 (within its chord sagitta)
+  h = scene.intersect(r);
+  ASSERT_TRUE(h.hit);
+  EXPECT_EQ(h.instance, 1u);
+  EXPECT_NEAR(h.t, 1.5f, 0.02f);
+  // Along y into the stretched box: its faces at y = 10 ± 1 (2 × 0.5), normal -y in the scene.
+  r.origin = Eigen::Vector3f(0.1f, 0, 0.2f);
+  r.direction = Eigen::Vector3f(0, 1, 0);
+  r.tnear = 1.0f;  // past the first box
+  h = scene.intersect(r);
+  ASSERT_TRUE(h.hit);
+  EXPECT_EQ(h.instance, 2u);
+  EXPECT_NEAR(h.t, 9.0f, tol * 10);
+  EXPECT_LT((h.normal + Eigen::Vector3f::UnitY()).norm(), tol);
+  // A side face of the stretched box: its normal stays unit and along x.
+  r.origin = Eigen::Vector3f(-3, 10.5f, 0.1f);
+  r.direction = Eigen::Vector3f(1, 0, 0);
+  r.tnear = 0;
+  h = scene.intersect(r);
+  ASSERT_TRUE(h.hit);
+  EXPECT_EQ(h.instance, 2u);
+  EXPECT_NEAR(h.t, 2.5f, tol * 10);
+  EXPECT_LT((h.normal + Eigen::Vector3f::UnitX()).norm(), tol);
+  // Many rays: streams and the parallel path equal single rays, hit for hit.
+  std::vector<Ray> rays;
+  for (int y = 0; y < 60; ++y)
+    for (int x = 0; x < 90; ++x) {
+      Ray& q = rays.emplace_back();
+      q.origin = Eigen::Vector3f(-2.013f + 0.1f * float(x), -2.007f + 0.25f * float(y), 5);  // off the boxes' edges
+      q.direction = Eigen::Vector3f(0, 0, -1);
+    }
+  std::vector<RayHit> coherent(rays.size()), parallel(rays.size());
+  scene.intersect_coherent(rays, coherent);
+  scene.intersect(rays, parallel);
+  std::size_t hits = 0;
+  for (std::size_t i = 0; i < rays.size(); ++i) {
+    const RayHit one = scene.intersect(rays[i]);
+    ASSERT_EQ(one.hit, coherent[i].hit) << i;
+    ASSERT_EQ(one.hit, parallel[i].hit) << i;
+    if (!one.hit) continue;
+    ++hits;
+    EXPECT_EQ(one.instance, coherent[i].instance);
+    EXPECT_EQ(one.primitive, parallel[i].primitive);
+    EXPECT_NEAR(one.t, coherent[i].t, tol);
+  }
+  EXPECT_GT(hits, 100u);  // about 40 + 30 + 80 rays meet the three shapes' tops
+  // Bad instances are refused by name.
+  std::vector<EmbreeInstances::Instance> bad(1);
+  bad[0].prototype = 2;
+  EXPECT_THROW(EmbreeInstances(protos, bad, "x"), UsageError);
+  bad[0].prototype = 0;
+  bad[0].transform.col(0).setZero();
+  EXPECT_THROW(EmbreeInstances(protos, bad, "x"), UsageError);
+  Mesh empty;
+  const std::vector<const Mesh*> bad_protos = {&empty};
+  EXPECT_THROW(EmbreeInstances(bad_protos, {}, "x"), DataError);
+}
+
 // ---------------------------------------------------------------- area sampling
 
 TEST(SurfaceSampling, CubeCountSurfaceNormalsAndFaceUniformity) {

@@ -5,10 +5,13 @@
 
 #include <atomic>
 #include <cerrno>
+#include <cstdlib>
 #include <cstring>
 #include <fstream>
 #include <set>
 #include <sstream>
+
+#include <fmt/format.h>
 
 #include "library/error.hpp"
 
@@ -16,11 +19,17 @@ namespace jishou {
 namespace fs = std::filesystem;
 
 namespace {
+// Flushes a file (its failure, where a full disk or a bad device often shows first, is an
+// error) or a folder's entries (best effort: some file systems refuse it).
 void fsync_path(const fs::path& p, bool directory) {
-  int fd = ::open(p.c_str(), directory ? (O_RDONLY | O_DIRECTORY) : O_RDONLY);
-  if (fd < 0) return;  // best effort for directories on filesystems that refuse it
-  ::fsync(fd);
+  int fd = ::open(p.c_str(), directory ? (O_RDONLY | O_DIRECTORY | O_CLOEXEC) : (O_RDONLY | O_CLOEXEC));
+  if (fd < 0) {
+    if (!directory) throw_output_error(p, "cannot reopen to flush", errno);
+    return;
+  }
+  const int rc = ::fsync(fd), err = errno;
   ::close(fd);
+  if (rc != 0 && !directory) throw_output_error(p, "flush failed", err);
 }
 
 fs::path parent_of(const fs::path& path) { return path.has_parent_path() ? path.parent_path() : fs::path("."); }
@@ -31,7 +40,7 @@ fs::path temp_beside(const fs::path& path) {
   const fs::path parent = parent_of(path);
   std::error_code ec;
   fs::create_directories(parent, ec);
-  if (ec) throw TemporaryFailure(parent.string() + ": cannot create folder: " + ec.message());
+  if (ec) throw_output_error(parent, "cannot create folder", ec.value());
   // Built by appending: GCC 12 -O3 reports a false -Wrestrict on `"." + std::string&&`.
   std::string tmp_name = ".";
   tmp_name += path.filename().string();
@@ -39,24 +48,61 @@ fs::path temp_beside(const fs::path& path) {
   return parent / tmp_name;
 }
 
-void write_temp(const fs::path& tmp, const fs::path& path, const std::function<void(std::ostream&)>& write) {
-  std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
-  if (!out) throw TemporaryFailure(tmp.string() + ": cannot create: " + std::strerror(errno));
-  write(out);
-  out.flush();
-  if (!out) throw TemporaryFailure(path.string() + ": write failed (disk full?)");
+// Bytes this process may still write (tests): JISHOU_TEST_DISK_BYTES=N makes the disk full after
+// N bytes of atomic writes, as a full disk would (write fails with ENOSPC).
+std::atomic<long long>* disk_room() {
+  static std::atomic<long long> room = [] {
+    const char* env = std::getenv("JISHOU_TEST_DISK_BYTES");
+    return env ? std::atoll(env) : -1;
+  }();
+  return room.load() < 0 ? nullptr : &room;
+}
+
+// write(2) of all of `bytes`, errno kept; false on failure.
+bool write_all(int fd, std::string_view bytes) {
+  std::atomic<long long>* room = disk_room();
+  while (!bytes.empty()) {
+    std::size_t n = bytes.size();
+    if (room) {
+      const long long left = room->fetch_sub(static_cast<long long>(n));
+      if (left < static_cast<long long>(n)) {
+        errno = ENOSPC;
+        return false;
+      }
+    }
+    const ssize_t w = ::write(fd, bytes.data(), n);
+    if (w < 0) {
+      if (errno == EINTR) continue;
+      return false;
+    }
+    bytes.remove_prefix(std::size_t(w));
+  }
+  return true;
+}
+
+void write_temp(const fs::path& tmp, const fs::path& path, std::string_view bytes) {
+  const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
+  if (fd < 0) throw_output_error(path, "cannot create a temp file beside it", errno);
+  const bool ok = write_all(fd, bytes);
+  const int err = errno;
+  if (::close(fd) != 0 && ok) throw_output_error(path, "write failed", errno);
+  if (!ok) throw_output_error(path, "write failed", err);
 }
 
 }  // namespace
 
 void write_file_atomic(const fs::path& path, const std::function<void(std::ostream&)>& write) {
+  std::ostringstream text;
+  write(text);
+  if (!text) throw OutputError(path, "the text to write could not be made");
+  const std::string bytes = std::move(text).str();
   const fs::path parent = parent_of(path), tmp = temp_beside(path);
   std::error_code ec;
   try {
-    write_temp(tmp, path, write);
+    write_temp(tmp, path, bytes);
     fsync_path(tmp, false);
     fs::rename(tmp, path, ec);
-    if (ec) throw TemporaryFailure(path.string() + ": cannot rename temp file: " + ec.message());
+    if (ec) throw_output_error(path, "cannot rename the temp file onto it", ec.value());
     fsync_path(parent, true);
   } catch (...) {
     fs::remove(tmp, ec);
@@ -71,7 +117,7 @@ void write_files_atomic(const std::vector<std::pair<fs::path, std::string>>& fil
     for (const auto& file : files) {
       const std::string& bytes = file.second;
       temps.push_back(temp_beside(file.first));
-      write_temp(temps.back(), file.first, [&](std::ostream& out) { out.write(bytes.data(), std::streamsize(bytes.size())); });
+      write_temp(temps.back(), file.first, bytes);
     }
     // One flush of the file system for every temp (syncfs), where one fsync each would cost a
     // disk round trip per file; then the renames, and each folder's entry flushed once.
@@ -85,7 +131,7 @@ void write_files_atomic(const std::vector<std::pair<fs::path, std::string>>& fil
     std::set<fs::path> parents;
     for (std::size_t i = 0; i < files.size(); ++i) {
       fs::rename(temps[i], files[i].first, ec);
-      if (ec) throw TemporaryFailure(files[i].first.string() + ": cannot rename temp file: " + ec.message());
+      if (ec) throw_output_error(files[i].first, "cannot rename the temp file onto it", ec.value());
       parents.insert(parent_of(files[i].first));
     }
     for (const auto& p : parents) fsync_path(p, true);
@@ -97,6 +143,17 @@ void write_files_atomic(const std::vector<std::pair<fs::path, std::string>>& fil
 
 void write_text_atomic(const fs::path& path, std::string_view content) {
   write_file_atomic(path, [&](std::ostream& out) { out.write(content.data(), std::streamsize(content.size())); });
+}
+
+void refuse_non_empty_folder(const fs::path& dir, bool force, const std::string& force_flag) {
+  std::error_code ec;
+  if (force || !fs::exists(dir, ec)) return;
+  if (!fs::is_directory(dir, ec)) throw OutputError(dir, "exists and is not a folder");
+  fs::directory_iterator it(dir, ec);
+  if (ec) throw_output_error(dir, "cannot read the folder", ec.value());
+  if (it == fs::directory_iterator()) return;
+  throw UsageError(fmt::format("{}: the output folder is not empty (it holds {}); give a new or empty folder, or {} to "
+                               "write over what is there", dir.string(), it->path().filename().string(), force_flag));
 }
 
 std::string read_file(const fs::path& path) {

@@ -12,7 +12,8 @@
 namespace jishou {
 
 // Calls `write` with a binary stream on a temp file, then fsyncs and renames it onto `path`.
-// Creates missing parent folders. Throws TemporaryFailure on I/O errors (the temp is removed).
+// Creates missing parent folders. On failure the temp is removed and the error says the path and
+// errno's kind (throw_output_error: "disk full" and passing faults 75, the rest 73).
 void write_file_atomic(const std::filesystem::path& path,
                        const std::function<void(std::ostream&)>& write);
 
@@ -22,6 +23,11 @@ void write_text_atomic(const std::filesystem::path& path, std::string_view conte
 // Many files at once, each atomically as above: all temps written, the file system flushed once
 // (syncfs), then each renamed onto its path. Either a file is whole or it is its old self.
 void write_files_atomic(const std::vector<std::pair<std::filesystem::path, std::string>>& files);
+
+// Throws UsageError when `dir` exists and holds anything (its first entry named), unless `force`:
+// a command writes only into a new or empty folder, never over files it did not make.
+// OutputError when `dir` is a file or cannot be read.
+void refuse_non_empty_folder(const std::filesystem::path& dir, bool force, const std::string& force_flag = "--force");
 
 // Reads a whole file into a string; throws MissingInput if it cannot be opened.
 std::string read_file(const std::filesystem::path& path);

@@ -406,6 +406,47 @@ Mesh load_mesh(const Library& lib, const Entry& e) {
   return m;
 }
 
+namespace {
+
+// An entry's mesh file as bytes when it is inside the library, there and of the catalogue's hash;
+// otherwise the issue is added and nullopt returned.
+std::optional<std::string> checked_mesh_bytes(const Library& lib, const Entry& e, std::vector<ValidationIssue>& issues) {
+  auto add = [&](IssueKind k, const std::string& msg) { issues.push_back({k, e.code, msg}); };
+  fs::path p;
+  try {
+    p = mesh_path(lib, e);
+  } catch (const Error& err) {
+    add(IssueKind::path_escape, err.what());
+    return std::nullopt;
+  }
+  if (!fs::is_regular_file(p)) {
+    add(IssueKind::missing_mesh, fmt::format("{}: mesh file of {} is missing", p.string(), e.code));
+    return std::nullopt;
+  }
+  std::string bytes;
+  try {
+    bytes = read_file(p);
+  } catch (const Error& err) {
+    add(IssueKind::missing_mesh, err.what());
+    return std::nullopt;
+  }
+  const std::string digest = sha256_hex(bytes);
+  if (digest != e.sha256) {
+    add(IssueKind::hash_mismatch,
+        fmt::format("{}: SHA-256 {} does not match the catalogue's {} for {}", p.string(), digest, e.sha256, e.code));
+    return std::nullopt;
+  }
+  return bytes;
+}
+
+}  // namespace
+
+std::vector<ValidationIssue> check_library_files(const Library& lib) {
+  std::vector<ValidationIssue> issues;
+  for (const Entry& e : lib.entries) checked_mesh_bytes(lib, e, issues);
+  return issues;
+}
+
 ValidationReport validate_library(const fs::path& dir) {
   ValidationReport rep;
   rep.dir = dir;
@@ -419,33 +460,12 @@ ValidationReport validate_library(const fs::path& dir) {
   for (const Entry& e : lib.entries) {
     ++rep.entries_checked;
     auto add = [&](IssueKind k, const std::string& msg) { rep.issues.push_back({k, e.code, msg}); };
-    fs::path p;
-    try {
-      p = mesh_path(lib, e);
-    } catch (const Error& err) {
-      add(IssueKind::path_escape, err.what());
-      continue;
-    }
-    if (!fs::is_regular_file(p)) {
-      add(IssueKind::missing_mesh, fmt::format("{}: mesh file of {} is missing", p.string(), e.code));
-      continue;
-    }
-    std::string bytes;
-    try {
-      bytes = read_file(p);
-    } catch (const Error& err) {
-      add(IssueKind::missing_mesh, err.what());
-      continue;
-    }
-    const std::string digest = sha256_hex(bytes);
-    if (digest != e.sha256) {
-      add(IssueKind::hash_mismatch, fmt::format("{}: SHA-256 {} does not match the catalogue's {} for {}", p.string(),
-                                                digest, e.sha256, e.code));
-      continue;
-    }
+    const std::optional<std::string> bytes = checked_mesh_bytes(lib, e, rep.issues);
+    if (!bytes) continue;
+    const fs::path p = mesh_path(lib, e);
     Mesh m;
     try {
-      m = template_mesh_from_bytes(bytes, p);
+      m = template_mesh_from_bytes(*bytes, p);
     } catch (const Error& err) {
       add(IssueKind::broken_mesh, err.what());
       continue;

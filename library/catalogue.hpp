@@ -170,6 +170,9 @@ struct ValidationReport {
 // Checks the catalogue and every mesh: codes, duplicates, paths, hashes, mesh content,
 // proportion rules, nominal sizes. Never throws for bad content (only reports it).
 ValidationReport validate_library(const std::filesystem::path& dir);
+// The part of that check a run makes when it opens a library: every entry's mesh inside the
+// folder, present, and of the catalogue's SHA-256 (the content was checked when it was imported).
+std::vector<ValidationIssue> check_library_files(const Library& lib);
 
 // Adds a mesh file to a library: checks the code (valid, new), reads the mesh, checks the
 // proportion rule, copies it as binary PLY to meshes/CODE.ply, hashes it, saves the catalogue.

@@ -16,6 +16,22 @@ double now_s() {
   return std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count();
 }
 
+// An SQLite failure on `file` as the error it is: a file that is no ledger (65), a full disk (75,
+// "disk full"), a folder or file that cannot be written (73), anything else passing (75).
+[[noreturn]] void throw_sqlite(const fs::path& file, const std::string& what, int rc, const std::string& msg) {
+  const std::string text = fmt::format("{}: SQLite {} failed: {}", file.string(), what, msg);
+  switch (rc & 0xff) {
+    case SQLITE_NOTADB:
+    case SQLITE_CORRUPT: throw DataError(file, "not a usable SQLite ledger: " + msg);
+    case SQLITE_FULL: throw TemporaryFailure(text + " (disk full)");
+    case SQLITE_CANTOPEN:
+    case SQLITE_READONLY:
+    case SQLITE_PERM:
+    case SQLITE_AUTH: throw OutputError(file, fmt::format("SQLite {} failed: {}", what, msg));
+    default: throw TemporaryFailure(text);
+  }
+}
+
 // A prepared statement with positional binding; throws TemporaryFailure naming the file.
 class Stmt {
  public:
@@ -51,9 +67,7 @@ class Stmt {
   long long integer(int c) const { return sqlite3_column_int64(st_, c); }
 
  private:
-  [[noreturn]] void fail(const char* what) const {
-    throw TemporaryFailure(fmt::format("{}: SQLite {} failed: {}", file_.string(), what, sqlite3_errmsg(db_)));
-  }
+  [[noreturn]] void fail(const char* what) const { throw_sqlite(file_, what, sqlite3_extended_errcode(db_), sqlite3_errmsg(db_)); }
   sqlite3* db_;
   fs::path file_;
   sqlite3_stmt* st_ = nullptr;
@@ -95,12 +109,13 @@ const char* to_string(RunStatus s) {
     case RunStatus::finished: return "finished";
     case RunStatus::cancelled: return "cancelled";
     case RunStatus::failed: return "failed";
+    case RunStatus::interrupted: return "interrupted";
   }
   return "running";
 }
 
 std::optional<RunStatus> parse_run_status(std::string_view text) {
-  for (RunStatus s : {RunStatus::running, RunStatus::finished, RunStatus::cancelled, RunStatus::failed})
+  for (RunStatus s : {RunStatus::running, RunStatus::finished, RunStatus::cancelled, RunStatus::failed, RunStatus::interrupted})
     if (text == to_string(s)) return s;
   return std::nullopt;
 }
@@ -114,12 +129,13 @@ Ledger::Ledger(const fs::path& out_dir, bool create) : file_(out_dir / kLedgerFi
   std::error_code ec;
   if (!create && !fs::exists(file_, ec)) throw MissingInput(file_, "no run ledger here (not a jishou run folder)");
   if (create) fs::create_directories(out_dir, ec);
+  if (ec) throw_output_error(out_dir, "cannot create the output folder", ec.value());
   const int flags = create ? (SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE) : SQLITE_OPEN_READWRITE;
-  if (sqlite3_open_v2(file_.c_str(), &db_, flags, nullptr) != SQLITE_OK) {
+  if (const int rc = sqlite3_open_v2(file_.c_str(), &db_, flags, nullptr); rc != SQLITE_OK) {
     const std::string msg = db_ ? sqlite3_errmsg(db_) : "out of memory";
     sqlite3_close(db_);
     db_ = nullptr;
-    throw TemporaryFailure(fmt::format("{}: cannot open the ledger: {}", file_.string(), msg));
+    throw_sqlite(file_, "open", rc, msg);
   }
   sqlite3_busy_timeout(db_, 5000);
   try {
@@ -132,10 +148,6 @@ Ledger::Ledger(const fs::path& out_dir, bool create) : file_(out_dir / kLedgerFi
     } else {
       exec("INSERT INTO meta(key, value) VALUES('format', 'jishou-ledger-1')");
     }
-  } catch (const TemporaryFailure& e) {
-    sqlite3_close(db_);
-    db_ = nullptr;
-    throw DataError(file_, std::string("not a usable SQLite ledger: ") + e.what());
   } catch (...) {
     sqlite3_close(db_);
     db_ = nullptr;
@@ -149,10 +161,10 @@ Ledger::~Ledger() {
 
 void Ledger::exec(const char* sql) const {
   char* err = nullptr;
-  if (sqlite3_exec(db_, sql, nullptr, nullptr, &err) != SQLITE_OK) {
+  if (const int rc = sqlite3_exec(db_, sql, nullptr, nullptr, &err); rc != SQLITE_OK) {
     const std::string msg = err ? err : sqlite3_errmsg(db_);
     sqlite3_free(err);
-    throw TemporaryFailure(fmt::format("{}: SQLite failed: {}", file_.string(), msg));
+    throw_sqlite(file_, "statement", sqlite3_extended_errcode(db_), msg);
   }
 }
 
@@ -172,6 +184,11 @@ long long Ledger::add_run(const LedgerRun& r) {
   if (r.finished > 0) s.bind(3, r.finished);
   s.bind(4, to_string(r.status)).bind(5, r.command).bind(6, r.config_hash).bind(7, r.threads).bind(8, r.resumed ? 1 : 0).step();
   return sqlite3_last_insert_rowid(db_);
+}
+
+int Ledger::mark_interrupted() {
+  exec("UPDATE runs SET status = 'interrupted' WHERE status = 'running'");
+  return sqlite3_changes(db_);
 }
 
 void Ledger::end_run(long long run_id, RunStatus status) {

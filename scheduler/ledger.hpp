@@ -23,8 +23,9 @@ inline constexpr const char* kLedgerFile = "ledger.sqlite";
 enum class BuildingStatus { pending, done, failed };
 const char* to_string(BuildingStatus s);
 std::optional<BuildingStatus> parse_building_status(std::string_view text);
-// A run in the ledger.
-enum class RunStatus { running, finished, cancelled, failed };
+// A run in the ledger; `interrupted`: it was "running" when its process died (no live holder of
+// the run lock, scheduler/run_lock.hpp).
+enum class RunStatus { running, finished, cancelled, failed, interrupted };
 const char* to_string(RunStatus s);
 std::optional<RunStatus> parse_run_status(std::string_view text);
 // In JSON a status is its word (never its number).
@@ -34,7 +35,8 @@ NLOHMANN_JSON_SERIALIZE_ENUM(BuildingStatus, {{BuildingStatus::pending, "pending
 NLOHMANN_JSON_SERIALIZE_ENUM(RunStatus, {{RunStatus::running, "running"},
                                          {RunStatus::finished, "finished"},
                                          {RunStatus::cancelled, "cancelled"},
-                                         {RunStatus::failed, "failed"}})
+                                         {RunStatus::failed, "failed"},
+                                         {RunStatus::interrupted, "interrupted"}})
 
 struct LedgerBuilding {
   std::string id;
@@ -69,8 +71,9 @@ struct LedgerRun {
 
 class Ledger {
  public:
-  // Opens (creating when `create`) OUT/ledger.sqlite; TemporaryFailure when SQLite fails,
-  // MissingInput when it is absent and !create, DataError when the file is not a jishou ledger.
+  // Opens (creating when `create`) OUT/ledger.sqlite; MissingInput when it is absent and !create,
+  // DataError when the file is not a jishou ledger, OutputError when it cannot be written,
+  // TemporaryFailure for a full disk ("disk full") or another passing SQLite fault.
   Ledger(const std::filesystem::path& out_dir, bool create);
   ~Ledger();
   Ledger(const Ledger&) = delete;
@@ -82,6 +85,8 @@ class Ledger {
   // Inserts a run recorded elsewhere (a cluster task's file); `r.id` when non-zero, else a new id.
   long long add_run(const LedgerRun& r);
   void end_run(long long run_id, RunStatus status);
+  // Runs still "running" become "interrupted" (call it holding the run lock); how many did.
+  int mark_interrupted();
 
   std::optional<LedgerBuilding> building(const std::string& id) const;
   // Inserts or replaces a building as pending; when `keep_components` is false its component rows go.

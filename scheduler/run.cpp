@@ -13,11 +13,14 @@
 
 #include "engine/backend_choice.hpp"
 #include "engine/cloud_io.hpp"
+#include "library/atomic_file.hpp"
 #include "library/cpus.hpp"
+#include "library/log.hpp"
 #include "library/error.hpp"
 #include "scheduler/building_outputs.hpp"
 #include "scheduler/component_fit.hpp"
 #include "scheduler/ledger.hpp"
+#include "scheduler/run_lock.hpp"
 #include "scheduler/run_plan.hpp"
 #include "scheduler/run_exports.hpp"
 #include "scheduler/summary.hpp"
@@ -329,6 +332,15 @@ nlohmann::ordered_json run_summary(const RunInputs& inputs, const RunSettings& s
   return out;
 }
 
+// A library with a missing, cut or changed mesh stops the run before any work (as `jishou library
+// validate` would refuse it), rather than skipping that template's components one by one.
+void refuse_broken_library(const Library& lib) {
+  const std::vector<ValidationIssue> issues = check_library_files(lib);
+  if (issues.empty()) return;
+  throw DataError(lib.dir, fmt::format("library refused ({} problem{}; `jishou library validate` lists them): {}", issues.size(),
+                                       issues.size() == 1 ? "" : "s", issues.front().message));
+}
+
 }  // namespace
 
 nlohmann::ordered_json run_buildings(const RunInputs& inputs, const RunSettings& settings) {
@@ -343,12 +355,26 @@ nlohmann::ordered_json run_buildings(const RunInputs& inputs, const RunSettings&
     throw UsageError(fmt::format("{} already holds a run ledger ({}); give --resume to continue it, or a new --out",
                                  st.out.string(), kLedgerFile));
   const Library lib = load_library(st.library);
+  refuse_broken_library(lib);
   const std::unique_ptr<ComputeBackend> backend = make_backend(st.backend);
   TemplateStore store(lib, backend.get());
   const std::string config_hash = run_config_hash(st, lib);
+  // Only into a new or empty folder or one of ours (a cluster task writes beside its siblings).
+  if (st.ledger_dir.empty() && !Ledger::exists(ledger_dir) && !fs::exists(ledger_dir / kRunLockFile))
+    refuse_non_empty_folder(st.out, st.force);
+  const RunLock lock(ledger_dir);  // held to the end: no second run writes here meanwhile
   Ledger ledger(ledger_dir, true);
+  if (const int n = ledger.mark_interrupted())
+    log_warn("{}: {} earlier run{} ended without closing (killed or crashed): marked interrupted", ledger_dir.string(), n,
+             n == 1 ? "" : "s");
   const long long run_id = ledger.begin_run(st.command, config_hash, threads, st.resume);
-  RunPlan plan = plan_run(inputs, st, lib, config_hash, ledger);
+  RunPlan plan;
+  try {
+    plan = plan_run(inputs, st, lib, config_hash, ledger);
+  } catch (...) {
+    ledger.end_run(run_id, RunStatus::failed);  // the inputs' error, not a run left "running"
+    throw;
+  }
 
   tbb::task_group_context ctx;
   RunNodes nodes(st, lib, store, ledger, run_id, ctx, t_run);
@@ -388,8 +414,11 @@ int run_exit_code(const nlohmann::ordered_json& summary) {
 
 nlohmann::ordered_json run_status(const fs::path& out) {
   Ledger ledger(out, false);
+  const std::optional<long> live = RunLock::holder(out);
+  if (!live) ledger.mark_interrupted();  // no live run: a "running" row is an abandoned one
   nlohmann::ordered_json j;
   j["out"] = out.string();
+  if (live) j["live_pid"] = *live;
   j["runs"] = nlohmann::json::array();
   for (const auto& r : ledger.runs())
     j["runs"].push_back({{"id", r.id}, {"status", to_string(r.status)}, {"started", r.started}, {"finished", r.finished},

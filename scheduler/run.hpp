@@ -43,6 +43,7 @@ struct RunSettings {
   std::filesystem::path library;  // the template library folder (required)
   int threads = 0;                 // 0 = granted_cpus()
   bool resume = false;             // continue the ledger in `out`
+  bool force = false;              // write into a non-empty `out` that holds no run of ours
   std::uint64_t seed = 1;
   double crop_margin_fraction = 0.2;  // crop = region grown by this × its largest extent …
   double crop_margin_m = 0.05;        // … plus this (m)

@@ -40,7 +40,7 @@ void building(const fs::path& dir, const std::string& cloud_bytes, const std::st
 struct Row {
   std::string name;
   std::function<void(const fs::path&)> make;  // inputs under the folder
-  std::string args;                           // {} = the folder
+  std::string args;                           // each {} = the folder
   int exit_code;
   std::string phrase;                         // in stderr or stdout
   std::function<void(const fs::path&)> check = nullptr;  // more assertions on the outputs
@@ -122,6 +122,49 @@ std::vector<Row> rows() {
        "register --template DGRDEZS01 --scan '{}/s.ply'", 65, "only 0 scan points", nullptr},
       {"bench: a folder without cases exits 66", [](const fs::path& t) { fs::create_directories(t / "none"); },
        "bench '{}/none'", 66, "no registration cases", nullptr},
+      // Outputs that cannot be made are 73 (not 75, which Slurm would requeue; not 70, no bug).
+      {"run: an --out below a file exits 73 naming it",
+       [](const fs::path& t) { building(t / "b", ply(200)); test::write_bytes(t / "file", "x"); },
+       "run '{}/b' --out '{}/file/x'", 73, "Not a directory", nullptr},
+      {"synth: an --out below a file exits 73", [](const fs::path& t) { test::write_bytes(t / "file", "x"); },
+       "synth --roof-type SF --grade 1 --out '{}/file/x'", 73, "Not a directory", nullptr},
+      {"library init: a folder below a file exits 73", [](const fs::path& t) { test::write_bytes(t / "file", "x"); },
+       "library init '{}/file/lib'", 73, "Not a directory", nullptr},
+      {"bench-gen: an --out below a file exits 73", [](const fs::path& t) { test::write_bytes(t / "file", "x"); },
+       "bench-gen --out '{}/file/cases' --count 1", 73, "Not a directory", nullptr},
+      {"run: a library with a cut mesh stops the run before any work, exit 65",
+       [](const fs::path& t) {
+         building(t / "b", ply(200));
+         ASSERT_EQ(test::run_cli("library init '" + (t / "lib").string() + "'").exit_code, 0);
+         const fs::path mesh = fs::directory_iterator(t / "lib" / "meshes")->path();
+         const std::string bytes = read_file(mesh);
+         test::write_bytes(mesh, bytes.substr(0, bytes.size() / 2));
+       },
+       "run '{}/b' --out '{}/r' --library '{}/lib'", 65, "library refused (1 problem;",
+       [](const fs::path& t) { EXPECT_FALSE(fs::exists(t / "r" / "ledger.sqlite")); }},
+      // Never over files a command did not make.
+      {"run: a non-empty --out that holds no run is refused, its files untouched",
+       [](const fs::path& t) { building(t / "b", ply(200)); fs::create_directories(t / "r"); test::write_bytes(t / "r" / "notes.txt", "mine"); },
+       "run '{}/b' --out '{}/r'", 2, "the output folder is not empty (it holds notes.txt)",
+       [](const fs::path& t) {
+         EXPECT_EQ(read_file(t / "r" / "notes.txt"), "mine");
+         EXPECT_FALSE(fs::exists(t / "r" / "ledger.sqlite"));
+         EXPECT_FALSE(fs::exists(t / "r" / "b"));
+       }},
+      {"run: --force writes into a non-empty --out",
+       [](const fs::path& t) { building(t / "b", ply(200)); fs::create_directories(t / "r"); test::write_bytes(t / "r" / "notes.txt", "mine"); },
+       "run '{}/b' --out '{}/r' --force", 0, "0 placed",
+       [](const fs::path& t) {
+         EXPECT_EQ(read_file(t / "r" / "notes.txt"), "mine");
+         EXPECT_TRUE(fs::exists(t / "r" / "b" / "placements.json"));
+       }},
+      {"synth: a non-empty --out is refused, the survey there untouched",
+       [](const fs::path& t) { fs::create_directories(t / "s"); test::write_bytes(t / "s" / "scan.ply", "my survey"); },
+       "synth --roof-type SF --grade 1 --out '{}/s'", 2, "the output folder is not empty (it holds scan.ply)",
+       [](const fs::path& t) {
+         EXPECT_EQ(read_file(t / "s" / "scan.ply"), "my survey");
+         EXPECT_FALSE(fs::exists(t / "s" / "building.toml"));
+       }},
       {"cloud info: an all-NaN file has no bounding box and exits 65",
        [](const fs::path& t) { test::write_bytes(t / "n.ply", ply(5, true)); }, "cloud info '{}/n.ply' --json", 65,
        "no usable point", nullptr},
@@ -134,7 +177,7 @@ TEST(BadInput, EveryRowGetsItsExitCodeAndMessage) {
     const test::TempDir tmp;
     r.make(tmp.path());
     const std::string t = tmp.path().string();
-    const auto res = test::run_cli(fmt::format(fmt::runtime(r.args), t, t));
+    const auto res = test::run_cli(fmt::format(fmt::runtime(r.args), t, t, t));
     EXPECT_EQ(res.exit_code, r.exit_code) << res.out << res.err;
     EXPECT_NE((res.err + res.out).find(r.phrase), std::string::npos) << "stderr: " << res.err << "\nstdout: " << res.out;
     if (r.check) r.check(tmp.path());

@@ -8,6 +8,7 @@
 #include <unistd.h>
 
 #include <OpenImageIO/imageio.h>
+#include <fmt/format.h>
 #include <chrono>
 #include <cmath>
 #include <fcntl.h>
@@ -25,6 +26,7 @@
 #include "synth/starter_library.hpp"
 #include "scheduler/building_input.hpp"
 #include "scheduler/ledger.hpp"
+#include "scheduler/run_lock.hpp"
 #include "tests/test_support.hpp"
 
 extern char** environ;
@@ -289,6 +291,11 @@ TEST_F(Buildings, SigkillAndSigintMidRunThenResume) {
     ASSERT_EQ(::waitpid(pid, &status, 0), pid);
     if (sig == SIGKILL) {
       EXPECT_TRUE(WIFSIGNALED(status));
+      // No live process holds the run's lock: status says the run was interrupted, not running.
+      const auto st = run_cli("status '" + o.string() + "' --json");
+      const auto sj = nlohmann::json::parse(st.out);
+      EXPECT_EQ(sj["runs"].back()["status"], "interrupted") << st.out;
+      EXPECT_FALSE(sj.contains("live_pid"));
     } else {
       // Clean cancellation: exit 130, the run marked cancelled, every row whole.
       ASSERT_TRUE(WIFEXITED(status));
@@ -301,6 +308,57 @@ TEST_F(Buildings, SigkillAndSigintMidRunThenResume) {
     ASSERT_EQ(resumed.exit_code, 0) << resumed.err;
     expect_same_outputs(o);
   }
+}
+
+// While a run holds an output folder's lock (here this test process), another run there is
+// refused naming the holder's pid, and `status` names the live run; once it is let go, both work.
+TEST_F(Buildings, ARunOnAFolderAnotherRunHoldsIsRefused) {
+  TempDir out;
+  const fs::path o = out / "o";
+  ASSERT_EQ(run_cli("run '" + building().string() + "' --out '" + o.string() + "'").exit_code, 0);
+  {
+    const RunLock held(o);
+    const auto second = run_cli("run '" + building().string() + "' --out '" + o.string() + "' --resume");
+    EXPECT_EQ(second.exit_code, 75) << second.err;
+    EXPECT_NE(second.err.find(fmt::format("another jishou run (pid {})", ::getpid())), std::string::npos) << second.err;
+    const auto fresh = run_cli("run '" + building().string() + "' --out '" + (out / "p").string() + "'");
+    EXPECT_EQ(fresh.exit_code, 0) << "another folder is free";
+    const auto sj = nlohmann::json::parse(run_cli("status '" + o.string() + "' --json").out);
+    EXPECT_EQ(sj["live_pid"], ::getpid());
+    EXPECT_EQ(RunLock::holder(o), std::optional<long>(::getpid()));
+  }
+  EXPECT_EQ(RunLock::holder(o), std::nullopt);
+  const auto sj = nlohmann::json::parse(run_cli("status '" + o.string() + "' --json").out);
+  EXPECT_FALSE(sj.contains("live_pid"));
+  EXPECT_EQ(sj["runs"].size(), 1u);  // the refused run left no row
+  EXPECT_EQ(sj["runs"][0]["status"], "finished");
+  EXPECT_EQ(run_cli("run '" + building().string() + "' --out '" + o.string() + "' --resume").exit_code, 0);
+  expect_same_outputs(o);
+}
+
+// A disk that fills during the outputs: the run says "disk full" and exits 75 (worth retrying),
+// leaves no temp file and no half-written output, and --resume once there is room again ends
+// with the outputs of an uninterrupted run.
+TEST_F(Buildings, DiskFullThenResumeGivesTheSameOutputs) {
+  TempDir out;
+  const fs::path o = out / "o";
+  ::setenv("JISHOU_TEST_DISK_BYTES", "200000", 1);  // less than the building's deliverables
+  const auto full = run_cli("run '" + building().string() + "' --out '" + o.string() + "' --threads 2");
+  ::unsetenv("JISHOU_TEST_DISK_BYTES");
+  EXPECT_EQ(full.exit_code, 75) << full.err;
+  EXPECT_NE(full.err.find("disk full"), std::string::npos) << full.err;
+  for (const auto& e : fs::recursive_directory_iterator(o))
+    EXPECT_EQ(e.path().filename().string().find(".tmp."), std::string::npos) << e.path();
+  EXPECT_FALSE(fs::exists(o / "hall" / "placements.json"));
+  {
+    Ledger l(o, false);
+    EXPECT_EQ(l.building("hall")->status, BuildingStatus::pending);
+    EXPECT_EQ(l.runs().back().status, RunStatus::failed);
+  }
+  const auto resumed = run_cli("run '" + building().string() + "' --out '" + o.string() + "' --resume --json");
+  ASSERT_EQ(resumed.exit_code, 0) << resumed.err;
+  EXPECT_EQ(nlohmann::json::parse(resumed.out)["components_computed"], 0);  // every row was kept
+  expect_same_outputs(o);
 }
 
 TEST_F(Buildings, ChangedInputIsRedone) {

@@ -37,8 +37,9 @@ std::set<std::string> listed_subcommands(const std::string& help) {
 TEST(Cli, EveryCommandHasHelpWithAnExample) {
   const auto top = test::run_cli("--help");
   ASSERT_EQ(top.exit_code, 0);
-  EXPECT_NE(top.out.find("Exit codes: 0 ok, 2 usage, 65 bad input data, 66 missing input, 70 internal, 75"),
-            std::string::npos);
+  EXPECT_NE(top.out.find("Exit codes: 0 ok, 2 usage, 65 bad input data, 66 missing input, 70 internal, 73 cannot create "
+                         "output,\n75 temporary failure"),
+            std::string::npos) << top.out;
   const std::set<std::string> commands = listed_subcommands(top.out);
   // The commands of the foundation and of the registration engine must all be there.
   for (const char* want : {"library", "cloud", "mesh", "sample", "register", "bench", "about"})
@@ -77,10 +78,10 @@ TEST(Cli, ExitCodes) {
   const auto bad = test::run_cli("cloud info '" + (dir / "lies.ply").string() + "'");
   EXPECT_EQ(bad.exit_code, 65);
   EXPECT_NE(bad.err.find("lies.ply"), std::string::npos) << bad.err;
-  // 75: an output that cannot be written now (no temp file can be created in /proc).
+  // 73: an output that cannot be made, now or on a retry (no file can be created in /proc).
   test::write_bytes(dir / "cube.obj", test::obj_text(test::cube_mesh()));
   const auto unwritable = test::run_cli("sample '" + (dir / "cube.obj").string() + "' --points 10 --out /proc/jishou.ply");
-  EXPECT_EQ(unwritable.exit_code, 75) << unwritable.err;
+  EXPECT_EQ(unwritable.exit_code, 73) << unwritable.err;
   // 0, data on stdout and logs on stderr.
   const auto ok = test::run_cli("sample '" + (dir / "cube.obj").string() + "' --points 10 --out '" +
                                 (dir / "c.ply").string() + "'");

@@ -18,7 +18,7 @@ TEST(Statuses, WordsRoundTripAndUnknownWordsAreRefused) {
     EXPECT_EQ(parse_component_status(to_string(s)), s);
   for (BuildingStatus s : {BuildingStatus::pending, BuildingStatus::done, BuildingStatus::failed})
     EXPECT_EQ(parse_building_status(to_string(s)), s);
-  for (RunStatus s : {RunStatus::running, RunStatus::finished, RunStatus::cancelled, RunStatus::failed})
+  for (RunStatus s : {RunStatus::running, RunStatus::finished, RunStatus::cancelled, RunStatus::failed, RunStatus::interrupted})
     EXPECT_EQ(parse_run_status(to_string(s)), s);
   EXPECT_FALSE(parse_component_status("Placed"));
   EXPECT_FALSE(parse_component_status(""));

@@ -32,7 +32,7 @@ struct RunOptions {
   std::string input, out, library, shard, backend = "cpu", detect = "auto";
   int threads = 0, buildings_in_flight = 2, components_in_flight = 0;
   std::uint64_t seed = 1;
-  bool resume = false, json = false, no_preview = false, no_ridge_infill = false;
+  bool resume = false, json = false, no_preview = false, no_ridge_infill = false, force = false;
   bool ifc_baked = false, glb_scan = false, no_viewer = false;
   double threshold = 0.5;
   int top_n = 3;
@@ -47,6 +47,7 @@ void run(const RunOptions& o, int& exit_code, const std::string& command) {
   st.backend = parse_backend(o.backend);
   st.detect = detect_source_from_string(o.detect);
   st.resume = o.resume;
+  st.force = o.force;
   st.seed = o.seed;
   st.rule.threshold = o.threshold;
   st.rule.top_n = o.top_n;
@@ -113,7 +114,9 @@ void run(const RunOptions& o, int& exit_code, const std::string& command) {
     log_warn("task cancelled{}; its results are in the task file, exit {} (run it again to continue)",
              g_signal ? fmt::format(" by signal {}", g_signal.load()) : "", exit_code);
   } else if (s["status"] == "cancelled") {
-    log_warn("run cancelled{}; continue it with --resume", g_signal ? fmt::format(" by signal {}", g_signal.load()) : "");
+    log_warn("run cancelled{}: {} component{} finished in this run saved in the ledger; continue it with --resume",
+             g_signal ? fmt::format(" by signal {}", g_signal.load()) : "", s.value("components_computed", 0),
+             s.value("components_computed", 0) == 1 ? "" : "s");
     exit_code = 128 + (g_signal ? g_signal.load() : SIGINT);
   }
 }
@@ -155,6 +158,7 @@ void setup(CLI::App& app, int& exit_code) {
   sub->add_option("--threads", o->threads, "Threads (default: the CPUs granted)")->check(CLI::Range(1, 4096));
   sub->add_flag("--resume", o->resume, "Continue the run in OUT: redo only what is not finished");
   sub->add_flag("--json", o->json, "Print the summary as JSON on stdout");
+  sub->add_flag("--force", o->force, "Write into a non-empty OUT that holds no run of jishou (over files of the same names)");
   sub->add_option("--seed", o->seed, "Random seed of the registrations");
   sub->add_option("--threshold", o->threshold, "Confidence rule: register only the top type at or above this")
       ->check(CLI::Range(0.0, 1.0));

@@ -7,6 +7,7 @@
 #include <nlohmann/json.hpp>
 
 #include "library/cpus.hpp"
+#include "library/atomic_file.hpp"
 #include "library/error.hpp"
 #include "synth/synth.hpp"
 #include "tools/command_registry.hpp"
@@ -21,7 +22,7 @@ struct SynthOptions {
   bool no_clutter = false;
   int grade = -1, complex = 0, threads = 0, false_positives = 2;
   std::uint64_t seed = 1;
-  bool no_tile_ends = false, json = false, perfect = false, photos = false;
+  bool no_tile_ends = false, json = false, perfect = false, photos = false, force = false;
 };
 
 nlohmann::json report_json(const SynthReport& r) {
@@ -31,6 +32,7 @@ nlohmann::json report_json(const SynthReport& r) {
 }
 
 void run(const SynthOptions& o) {
+  refuse_non_empty_folder(o.out, o.force);  // never over a survey already there
   const Library lib = cli::open_library_or_starter(o.library);
   SynthSettings s;
   if (o.preset == "taihemen") s = gate_of_supreme_harmony();
@@ -100,6 +102,7 @@ void setup(CLI::App& app, int&) {
       ->check(CLI::Range(-360.0, 360.0));
   sub->add_flag("--no-clutter", o->no_clutter, "Leave out the trees and the grass on the tiles");
   sub->add_flag("--no-tile-ends", o->no_tile_ends, "Leave out the round tile ends along the eaves");
+  sub->add_flag("--force", o->force, "Write into a non-empty --out (over the files of the same names there)");
   sub->add_flag("--photos", o->photos, "Also render photos with COLMAP poses and image boxes (the run then uses them)");
   sub->add_flag("--perfect-detector", o->perfect, "No misses, low confidences or wrong classes (false positives stay)");
   sub->add_option("--threads", o->threads, "Threads (default: the CPUs granted)")->check(CLI::Range(1, 4096));

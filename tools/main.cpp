@@ -1,6 +1,8 @@
 // jishou: rebuilds the roof decorative components of Ming and Qing official buildings from survey data.
 #include <algorithm>
+#include <cerrno>
 #include <exception>
+#include <filesystem>
 #include <iostream>
 #include <string_view>
 
@@ -35,7 +37,8 @@ int main(int argc, char** argv) {
   app.add_flag("-q,--quiet", quiet_flag, "Only warnings and errors on stderr");
   app.add_flag("-v,--verbose", verbose_flag, "Debug logging on stderr");
   app.footer("Run `jishou COMMAND --help` for the options and an example of each command.\n"
-             "Exit codes: 0 ok, 2 usage, 65 bad input data, 66 missing input, 70 internal, 75 temporary failure.");
+             "Exit codes: 0 ok, 2 usage, 65 bad input data, 66 missing input, 70 internal, 73 cannot create output,\n"
+             "75 temporary failure (disk full, resource busy: worth retrying).");
   int exit_code = 0;
   auto& registry = cli::command_registry();
   std::stable_sort(registry.begin(), registry.end(),
@@ -55,6 +58,11 @@ int main(int argc, char** argv) {
   } catch (const Error& e) {
     log_error("{}", e.what());
     return int(e.code());
+  } catch (const std::filesystem::filesystem_error& e) {
+    // A folder or file the command could not make or read: the errno says which kind of fault.
+    const int err = e.code().value();
+    log_error("{}{}", e.what(), err == ENOSPC || err == EDQUOT ? " (disk full)" : "");
+    return int(err == ENOENT ? ExitCode::no_input : output_exit_code(err));
   } catch (const std::bad_alloc&) {
     log_error("out of memory");
     return int(ExitCode::temp_fail);

@@ -14,6 +14,7 @@
 #include <fmt/format.h>
 
 #include "library/error.hpp"
+#include "library/fault_injection.hpp"
 
 namespace jishou {
 namespace fs = std::filesystem;
@@ -128,6 +129,8 @@ void write_files_atomic(const std::vector<std::pair<fs::path, std::string>>& fil
         ::close(fd);
       }
     }
+    static std::atomic<std::size_t> writes{0};
+    maybe_test_crash("write", ++writes);
     std::set<fs::path> parents;
     for (std::size_t i = 0; i < files.size(); ++i) {
       fs::rename(temps[i], files[i].first, ec);
@@ -143,6 +146,21 @@ void write_files_atomic(const std::vector<std::pair<fs::path, std::string>>& fil
 
 void write_text_atomic(const fs::path& path, std::string_view content) {
   write_file_atomic(path, [&](std::ostream& out) { out.write(content.data(), std::streamsize(content.size())); });
+}
+
+std::size_t remove_stale_temps(const fs::path& dir) {
+  std::error_code ec;
+  std::size_t removed = 0;
+  const std::string mine = ".tmp." + std::to_string(::getpid()) + ".";
+  for (fs::directory_iterator it(dir, ec), end; !ec && it != end; it.increment(ec)) {
+    const std::string name = it->path().filename().string();
+    // ".NAME.tmp.PID.N" as temp_beside makes them, of another process.
+    if (name.size() < 2 || name[0] != '.' || name.find(".tmp.") == std::string::npos || name.find(mine) != std::string::npos)
+      continue;
+    std::error_code rm;
+    if (it->is_regular_file(rm) && fs::remove(it->path(), rm)) ++removed;
+  }
+  return removed;
 }
 
 void refuse_non_empty_folder(const fs::path& dir, bool force, const std::string& force_flag) {

@@ -24,6 +24,11 @@ void write_text_atomic(const std::filesystem::path& path, std::string_view conte
 // (syncfs), then each renamed onto its path. Either a file is whole or it is its old self.
 void write_files_atomic(const std::vector<std::pair<std::filesystem::path, std::string>>& files);
 
+// Removes from folder `dir` the temp files atomic writes of other processes left there (a process
+// killed between writing and renaming); returns how many. Only for a folder no other process is
+// writing (a run holds its folder's lock).
+std::size_t remove_stale_temps(const std::filesystem::path& dir);
+
 // Throws UsageError when `dir` exists and holds anything (its first entry named), unless `force`:
 // a command writes only into a new or empty folder, never over files it did not make.
 // OutputError when `dir` is a file or cannot be read.

@@ -3,6 +3,7 @@
 #include <map>
 
 #include "library/atomic_file.hpp"
+#include "library/fault_injection.hpp"
 #include <oneapi/tbb/parallel_for.h>
 #include <oneapi/tbb/task_arena.h>
 
@@ -174,6 +175,8 @@ std::optional<nlohmann::ordered_json> finish_building(BuildingResult& b, const R
   files.push_back({"placements.json", pj.dump(1) + "\n"});  // last: a resume redoes a building without it
   std::vector<std::pair<fs::path, std::string>> paths;
   for (auto& [name, bytes] : files) paths.push_back({dir / name, std::move(bytes)});
+  // A run killed inside an earlier write left its temps here (the run lock says no one else writes).
+  for (const fs::path& d : {dir, dir / kReportViewsDir}) remove_stale_temps(d);
   write_files_atomic(paths);
   const double outputs_seconds = since(t_out);
   maybe_test_crash("outputs", ++buildings_written);

@@ -17,6 +17,7 @@
 #include "library/cpus.hpp"
 #include "library/log.hpp"
 #include "library/error.hpp"
+#include "library/fault_injection.hpp"
 #include "scheduler/building_outputs.hpp"
 #include "scheduler/component_fit.hpp"
 #include "scheduler/ledger.hpp"
@@ -30,15 +31,6 @@ namespace jishou {
 namespace fs = std::filesystem;
 namespace flow = tbb::flow;
 using Clock = std::chrono::steady_clock;
-
-void maybe_test_crash(const char* point, std::size_t count) {
-  const char* env = std::getenv("JISHOU_TEST_CRASH");
-  if (!env) return;
-  const std::string s(env);
-  const auto colon = s.find(':');
-  if (colon == std::string::npos || s.substr(0, colon) != point) return;
-  if (std::strtoull(s.c_str() + colon + 1, nullptr, 10) == count) std::_Exit(137);
-}
 
 namespace {
 

@@ -78,9 +78,4 @@ int run_exit_code(const nlohmann::ordered_json& summary);
 // Summary of a run folder from its ledger (`jishou status`), with "failed_buildings" as above.
 nlohmann::ordered_json run_status(const std::filesystem::path& out);
 
-// Seconds a fault-injection point waits, or kills the process (tests): JISHOU_TEST_CRASH =
-// "component:N" (after the N-th component row) or "outputs:N" (after the N-th building's files,
-// before the ledger marks it done) ends the process with _Exit(137), as kill -9 would.
-void maybe_test_crash(const char* point, std::size_t count);
-
 }  // namespace jishou

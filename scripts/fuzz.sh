@@ -1,11 +1,24 @@
 #!/usr/bin/env bash
 # Builds the libFuzzer targets (tests/fuzz/fuzz_*.cpp) with clang into build-fuzz and runs each for
-# a short fixed time on a seed corpus generated into the build folder. Exits non-zero when a target
-# crashes; skips (exit 0) when clang++ or libFuzzer is not installed.
+# a short fixed time on a seed corpus generated into the build folder (with the checked-in seeds
+# and the kept corpus tests/fuzz/corpus/NAME/). Exits non-zero when a target crashes; skips
+# (exit 0) when clang++ or libFuzzer is not installed.
+# `--soak MINUTES`: the targets share MINUTES of wall time (JOBS at a time), and afterwards every
+# input that reached new coverage is merged into the kept corpus (libFuzzer -merge=1), so the next
+# soak starts where this one ended.
 # Environment: JISHOU_FUZZ_SECONDS (default 10) per target, JISHOU_FUZZ_JOBS (default: the core
 # count) targets at a time, JISHOU_FUZZ_BUILD_DIR (default build-fuzz).
 set -euo pipefail
 cd "$(dirname "$0")/.."
+SOAK_MINUTES=0
+if [ "${1:-}" = "--soak" ]; then
+  SOAK_MINUTES=${2:?"fuzz: --soak needs MINUTES"}
+  [[ "$SOAK_MINUTES" =~ ^[0-9]+$ ]] && [ "$SOAK_MINUTES" -gt 0 ] || { echo "fuzz: --soak $SOAK_MINUTES: not a whole number of minutes" >&2; exit 2; }
+elif [ $# -gt 0 ]; then
+  echo "usage: scripts/fuzz.sh [--soak MINUTES]" >&2
+  exit 2
+fi
+KEPT=tests/fuzz/corpus
 SECONDS_PER_TARGET=${JISHOU_FUZZ_SECONDS:-10}
 JOBS=${JISHOU_FUZZ_JOBS:-$(nproc 2>/dev/null || echo 2)}
 BUILD_DIR=${JISHOU_FUZZ_BUILD_DIR:-build-fuzz}
@@ -37,14 +50,21 @@ run_target() {
   local target=$1 name log
   name=$(basename "$target")
   mkdir -p "$corpus/$name" "$BUILD_DIR/crashes/$name"
-  # Seeds checked in beside the targets (tests/fuzz/seeds/NAME/) join the generated ones.
+  # Seeds checked in beside the targets (tests/fuzz/seeds/NAME/) and the kept corpus join the generated ones.
   if [ -d "tests/fuzz/seeds/$name" ]; then cp -r "tests/fuzz/seeds/$name/." "$corpus/$name/"; fi
+  if [ -d "$KEPT/$name" ]; then cp -r "$KEPT/$name/." "$corpus/$name/"; fi
   log="$BUILD_DIR/$name.log"
   if "$target" -max_total_time="$SECONDS_PER_TARGET" -rss_limit_mb=2048 -timeout=10 -print_final_stats=1 \
       -artifact_prefix="$BUILD_DIR/crashes/$name/" "$corpus/$name" >"$log" 2>&1; then
     runs=$(grep -oE 'stat::number_of_executed_units: *[0-9]+' "$log" | grep -oE '[0-9]+$' || echo "?")
     cov=$(grep -oE 'cov: [0-9]+' "$log" | tail -1 | grep -oE '[0-9]+' || echo "?")
     echo "fuzz: $name ok: $runs runs in ${SECONDS_PER_TARGET}s, coverage $cov" >"$BUILD_DIR/$name.result"
+    if [ "$SOAK_MINUTES" -gt 0 ]; then  # keep what reached new coverage (a minimal set)
+      mkdir -p "$KEPT/$name"
+      "$target" -merge=1 -rss_limit_mb=2048 -timeout=10 "$KEPT/$name" "$corpus/$name" >"$BUILD_DIR/$name.merge.log" 2>&1 ||
+        echo "fuzz: $name: merging into $KEPT/$name failed (log $BUILD_DIR/$name.merge.log)" >>"$BUILD_DIR/$name.result"
+      echo "fuzz: $name: kept corpus $(find "$KEPT/$name" -type f | wc -l) inputs" >>"$BUILD_DIR/$name.result"
+    fi
   else
     { echo "fuzz: $name FAILED (log $log, inputs in $BUILD_DIR/crashes/$name/):"
       grep -E 'ERROR|SUMMARY|runtime error|deadly signal|Test unit written' "$log" | head -5 | sed 's/^/  /'
@@ -55,6 +75,11 @@ run_target() {
 # Targets run JOBS at a time (one per core): 11 targets x 10 s on 2 cores take about a minute.
 targets=()
 for target in "$BUILD_DIR"/fuzz/fuzz_*; do [ -x "$target" ] && targets+=("$target"); done
+if [ "$SOAK_MINUTES" -gt 0 ]; then  # rounds of JOBS targets share the soak's wall time
+  rounds=$(( (${#targets[@]} + JOBS - 1) / JOBS ))
+  SECONDS_PER_TARGET=$(( SOAK_MINUTES * 60 / rounds ))
+  echo "fuzz: soak of $SOAK_MINUTES min: ${#targets[@]} targets, $JOBS at a time, ${SECONDS_PER_TARGET}s each"
+fi
 rm -f "$BUILD_DIR"/*.result
 running=0
 for target in "${targets[@]}"; do

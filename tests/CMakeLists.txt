@@ -36,6 +36,10 @@ endif()
 add_test(NAME layering COMMAND bash ${PROJECT_SOURCE_DIR}/scripts/check_layering.sh ${PROJECT_SOURCE_DIR})
 add_test(NAME layering_catches_a_violation
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/layering_violation_test.sh ${PROJECT_SOURCE_DIR})
+# One definition rule: no two files define a namespace-scope type of one qualified name.
+add_test(NAME type_names COMMAND bash ${PROJECT_SOURCE_DIR}/scripts/check_type_names.sh ${PROJECT_SOURCE_DIR})
+add_test(NAME type_names_catch_a_clash
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/type_names_violation_test.sh ${PROJECT_SOURCE_DIR})
 # The statuses test edits a ledger with SQLite directly.
 if(TARGET statuses_test)
   find_package(SQLite3 REQUIRED)

@@ -395,6 +395,67 @@ void expect_error(F f, const std::string& needle1, const std::string& needle2 = 
   }
 }
 
+// Twenty kills spread over a three-building run, each resumed in the same folder: after a
+// component row is committed, inside a many-file write (temps written and flushed, none renamed),
+// after a building's files before the ledger marks it done. The outputs and the ledger's rows
+// equal an uninterrupted run's byte for byte, no temp file is left, every kill after a component
+// keeps its rows, and the last resume computes only what no earlier process committed.
+TEST(FaultInjection, TwentyKillsAcrossAThreeBuildingRunLeaveTheSameOutputs) {
+  TempDir dir;
+  const fs::path site = dir / "site", ref = dir / "ref", o = dir / "o";
+  ASSERT_EQ(run_cli("synth --complex 3 --seed 4 --spacing 0.05 --out '" + site.string() + "'").exit_code, 0);
+  const std::string manifest = (site / "complex.toml").string();
+  ASSERT_EQ(run_cli("run '" + manifest + "' --out '" + ref.string() + "' --threads 2").exit_code, 0);
+  const auto rows = [](const fs::path& out) {
+    std::size_t n = 0;
+    if (!Ledger::exists(out)) return n;
+    const Ledger l(out, false);
+    for (const auto& b : l.buildings()) n += l.components(b.id).size();
+    return n;
+  };
+  // Mostly right after a component (one row a process); every seventh kill inside the next
+  // building's write or after it, which lets that process finish the building's components
+  // (about 90, 50 and 20 here).
+  const std::vector<std::string> points = {"component:1", "component:1", "component:1", "component:1", "component:1",
+                                           "component:1", "write:1",     "component:1", "component:1", "component:1",
+                                           "component:1", "component:1", "component:1", "outputs:1"};
+  int kills = 0;
+  for (int k = 0; k < 20; ++k) {
+    const std::string point = points[std::size_t(k) % points.size()];
+    SCOPED_TRACE(point);
+    const std::size_t before = rows(o);
+    ::setenv("JISHOU_TEST_CRASH", point.c_str(), 1);
+    // One building at a time, so that a kill inside a building's write comes once per building.
+    const auto r = run_cli("run '" + manifest + "' --out '" + o.string() + "' --threads 2 --buildings-in-flight 1 --resume");
+    ::unsetenv("JISHOU_TEST_CRASH");
+    if (r.exit_code == 0) break;  // finished before the point came
+    ASSERT_EQ(r.exit_code, 137) << r.err;
+    ++kills;
+    if (point == "component:1") {
+      EXPECT_EQ(rows(o), before + 1) << "a committed row was lost";
+    }
+  }
+  EXPECT_EQ(kills, 20) << "the run should outlast the kills";
+  const std::size_t committed = rows(o);
+  const auto last = run_cli("run '" + manifest + "' --out '" + o.string() + "' --threads 2 --resume --json");
+  ASSERT_EQ(last.exit_code, 0) << last.err;
+  const auto s = nlohmann::json::parse(last.out);
+  EXPECT_EQ(s["components_computed"].get<std::size_t>(), s["components"].get<std::size_t>() - committed);
+  const Ledger a(ref, false), b(o, false);
+  for (const auto& lb : a.buildings()) {
+    SCOPED_TRACE(lb.id);
+    for (const char* f : {"placements.json", "roof.glb", "preview.png", "roof.ifc", "roof.city.json", "placements.csv",
+                          "report.html", "viewer.html"})
+      EXPECT_TRUE(read_file(ref / lb.id / f) == read_file(o / lb.id / f)) << f << " differs from the uninterrupted run";
+    const auto ra = a.components(lb.id), rb = b.components(lb.id);
+    ASSERT_EQ(ra.size(), rb.size());
+    for (std::size_t i = 0; i < ra.size(); ++i) EXPECT_EQ(ra[i].result, rb[i].result) << "row " << i;
+    EXPECT_EQ(b.building(lb.id)->summary, lb.summary);
+  }
+  for (const auto& e : fs::recursive_directory_iterator(o))
+    EXPECT_EQ(e.path().filename().string().find(".tmp."), std::string::npos) << "left behind: " << e.path();
+}
+
 TEST(BuildingInputs, BuildingTomlErrorsNameTheKeyOrFile) {
   TempDir t;
   const fs::path b = t / "b";

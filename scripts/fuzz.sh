@@ -5,7 +5,8 @@
 # (exit 0) when clang++ or libFuzzer is not installed.
 # `--soak MINUTES`: the targets share MINUTES of wall time (JOBS at a time), and afterwards every
 # input that reached new coverage is merged into the kept corpus (libFuzzer -merge=1), so the next
-# soak starts where this one ended.
+# soak starts where this one ended (the kept corpus is git-ignored: megabytes, it stays on the
+# machine that soaks).
 # Environment: JISHOU_FUZZ_SECONDS (default 10) per target, JISHOU_FUZZ_JOBS (default: the core
 # count) targets at a time, JISHOU_FUZZ_BUILD_DIR (default build-fuzz).
 set -euo pipefail

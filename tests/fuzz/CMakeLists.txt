@@ -14,7 +14,7 @@ set(root ${PROJECT_SOURCE_DIR})
 # The reader and parser sources (file readers, component codes, catalogue.json, Darknet cfgs), by glob.
 file(GLOB reader_sources CONFIGURE_DEPENDS
   ${root}/library/ply.cpp ${root}/library/mesh_io*.cpp ${root}/library/mesh.cpp
-  ${root}/library/atomic_file.cpp ${root}/library/log.cpp ${root}/library/random.cpp
+  ${root}/library/atomic_file.cpp ${root}/library/error.cpp ${root}/library/fault_injection.cpp ${root}/library/log.cpp ${root}/library/random.cpp
   ${root}/library/codes.cpp ${root}/library/code_tables.cpp ${root}/library/catalogue*.cpp
   ${root}/library/sha256.cpp ${root}/library/text_scan.cpp
   ${root}/engine/cloud.cpp ${root}/engine/cloud_io*.cpp

@@ -9,6 +9,8 @@
 #include <cstring>
 #include <fstream>
 #include <set>
+#include <streambuf>
+#include <vector>
 #include <sstream>
 
 #include <fmt/format.h>
@@ -90,17 +92,63 @@ void write_temp(const fs::path& tmp, const fs::path& path, std::string_view byte
   if (!ok) throw_output_error(path, "write failed", err);
 }
 
+// A stream buffer over a file descriptor that keeps the errno of a failed write (an ofstream
+// loses it), so that a full disk is told from a missing permission; streams, holds 64 KiB.
+class FdStreamBuf : public std::streambuf {
+ public:
+  explicit FdStreamBuf(int fd) : fd_(fd), buf_(std::size_t(1) << 16) { setp(buf_.data(), buf_.data() + buf_.size()); }
+  int error() const { return error_; }
+
+ protected:
+  int_type overflow(int_type ch) override {
+    if (!drain()) return traits_type::eof();
+    if (!traits_type::eq_int_type(ch, traits_type::eof())) sputc(traits_type::to_char_type(ch));
+    return traits_type::not_eof(ch);
+  }
+  int sync() override { return drain() ? 0 : -1; }
+
+ private:
+  bool drain() {
+    if (error_) return false;
+    if (!write_all(fd_, std::string_view(pbase(), std::size_t(pptr() - pbase())))) {
+      error_ = errno ? errno : EIO;
+      return false;
+    }
+    setp(buf_.data(), buf_.data() + buf_.size());
+    return true;
+  }
+  int fd_;
+  std::vector<char> buf_;
+  int error_ = 0;
+};
+
+// `write` streamed into a new temp file (errno-classified errors naming `path`).
+void write_temp_stream(const fs::path& tmp, const fs::path& path, const std::function<void(std::ostream&)>& write) {
+  const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
+  if (fd < 0) throw_output_error(path, "cannot create a temp file beside it", errno);
+  FdStreamBuf buf(fd);
+  std::ostream out(&buf);
+  try {
+    write(out);
+  } catch (...) {
+    ::close(fd);
+    throw;
+  }
+  out.flush();
+  const int err = buf.error();
+  const bool ok = bool(out) && err == 0;
+  if (::close(fd) != 0 && ok) throw_output_error(path, "write failed", errno);
+  if (err) throw_output_error(path, "write failed", err);
+  if (!ok) throw OutputError(path, "the text to write could not be made");
+}
+
 }  // namespace
 
 void write_file_atomic(const fs::path& path, const std::function<void(std::ostream&)>& write) {
-  std::ostringstream text;
-  write(text);
-  if (!text) throw OutputError(path, "the text to write could not be made");
-  const std::string bytes = std::move(text).str();
   const fs::path parent = parent_of(path), tmp = temp_beside(path);
   std::error_code ec;
   try {
-    write_temp(tmp, path, bytes);
+    write_temp_stream(tmp, path, write);
     fsync_path(tmp, false);
     fs::rename(tmp, path, ec);
     if (ec) throw_output_error(path, "cannot rename the temp file onto it", ec.value());

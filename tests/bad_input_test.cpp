@@ -3,6 +3,7 @@
 // night run must never report success over a failure nor substitute one thing for another.
 #include <gtest/gtest.h>
 
+#include <cstdlib>
 #include <filesystem>
 #include <fmt/format.h>
 #include <functional>
@@ -193,6 +194,18 @@ TEST(BadInput, CloudInfoOfAnAllNanFileSaysNoBoundingBox) {
   EXPECT_TRUE(j["bbox"].is_null()) << res.out;
   EXPECT_EQ(j["points"], 0);
   EXPECT_EQ(j["dropped_nonfinite"], 5);
+}
+
+// A disk that fills in the middle of a streamed file (the survey cloud): "disk full", exit 75
+// (worth retrying), and nothing of the file or its temp left.
+TEST(BadInput, ADiskThatFillsMidFileSaysDiskFullAndLeavesNothing) {
+  const test::TempDir tmp;
+  ::setenv("JISHOU_TEST_DISK_BYTES", "100000", 1);  // the cloud alone is megabytes
+  const auto res = test::run_cli("synth --roof-type SF --grade 1 --out '" + (tmp / "s").string() + "'");
+  ::unsetenv("JISHOU_TEST_DISK_BYTES");
+  EXPECT_EQ(res.exit_code, 75) << res.err;
+  EXPECT_NE(res.err.find("scan.ply: write failed: disk full"), std::string::npos) << res.err;
+  EXPECT_TRUE(fs::is_empty(tmp / "s"));
 }
 
 }  // namespace

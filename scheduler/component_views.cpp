@@ -105,7 +105,7 @@ std::vector<unsigned char> render(const Camera& cam, const std::vector<Vector3d>
   for (const FittedScene::Fitted& f : scene.fitted()) {
     double xlo = INFINITY, xhi = -INFINITY, ylo = INFINITY, yhi = -INFINITY;
     for (int k = 0; k < 8; ++k) {
-      const Vector3d d = Vector3d(k & 1 ? f.hi.x() : f.lo.x(), k & 2 ? f.hi.y() : f.lo.y(), k & 4 ? f.hi.z() : f.lo.z()) - centre;
+      const Vector3d d = f.corner(k) - centre;
       const double x = d.dot(cam.r) / cam.px + n / 2.0, y = n / 2.0 - d.dot(cam.u) / cam.px;
       xlo = std::min(xlo, x), xhi = std::max(xhi, x), ylo = std::min(ylo, y), yhi = std::max(yhi, y);
     }

@@ -57,6 +57,10 @@ class FittedScene {
     std::size_t component = 0;  // index into the components given
     bool placed = false;
     Eigen::Vector3d lo, hi;     // the fitted template's box, survey − origin()
+    // Corner k (0..7) of that box: bit 0 picks hi.x, bit 1 hi.y, bit 2 hi.z.
+    Eigen::Vector3d corner(int k) const {
+      return {k & 1 ? hi.x() : lo.x(), k & 2 ? hi.y() : lo.y(), k & 4 ? hi.z() : lo.z()};
+    }
   };
   FittedScene(std::span<const ComponentOutcome> comps, const MeshLookup& mesh);
   const Eigen::Vector3d& origin() const { return origin_; }   // the scene's frame is survey − origin

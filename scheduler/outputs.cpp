@@ -151,7 +151,7 @@ std::vector<std::size_t> covered_pixels(const FittedScene& fs, const PreviewView
   for (const FittedScene::Fitted& f : fs.fitted()) {
     Eigen::Vector2i lo = Eigen::Vector2i::Constant(std::numeric_limits<int>::max()), hi = -lo;
     for (int k = 0; k < 8; ++k) {
-      const Vector3d d = Vector3d(k & 1 ? f.hi.x() : f.lo.x(), k & 2 ? f.hi.y() : f.lo.y(), k & 4 ? f.hi.z() : f.lo.z()) + shift;
+      const Vector3d d = f.corner(k) + shift;
       const Eigen::Vector2i at(int(std::floor((d.dot(v.r) - v.cx) / v.px + v.W / 2.0)),
                                int(std::floor(v.H / 2.0 - (d.dot(v.u) - v.cy) / v.px)));
       lo = lo.cwiseMin(at), hi = hi.cwiseMax(at);

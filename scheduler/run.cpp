@@ -407,20 +407,18 @@ int run_exit_code(const nlohmann::ordered_json& summary) {
 
 nlohmann::ordered_json run_status(const fs::path& out) {
   Ledger ledger(out, false);
-  std::optional<long> live = RunLock::holder(out);
-  if (!live) {
-    // No live run: a "running" row is an abandoned one. Marked under the lock, so that a run
-    // starting meanwhile cannot have its fresh row marked.
-    std::optional<RunLock> lock;
-    try {
-      lock.emplace(out);
-    } catch (const TemporaryFailure&) {
-      live = RunLock::holder(out);  // a run started in between
-    } catch (const OutputError&) {
-      // a folder this user cannot write: reported as it stands
-    }
-    if (lock) ledger.mark_interrupted();
+  // Taking the lock tells a live run (its pid) from none; with none, a "running" row is an
+  // abandoned one, marked under the lock so that a run starting meanwhile keeps its fresh row.
+  std::optional<long> live;
+  std::optional<RunLock> lock;
+  try {
+    lock.emplace(out);
+  } catch (const TemporaryFailure&) {
+    live = RunLock::holder(out).value_or(0);
+  } catch (const OutputError&) {
+    // a folder this user cannot write: reported as it stands
   }
+  if (lock) ledger.mark_interrupted();
   nlohmann::ordered_json j;
   j["out"] = out.string();
   if (live) j["live_pid"] = *live;

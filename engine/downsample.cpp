@@ -9,6 +9,10 @@
 namespace jishou {
 
 namespace {
+// A voxel key packs three cell indices of kCellBits bits each (cells beyond share the last one).
+constexpr int kCellBits = 21;
+constexpr double kLastCell = double((1u << kCellBits) - 1);
+
 struct Keyed {
   std::uint64_t key;
   std::uint32_t index;
@@ -21,8 +25,8 @@ std::vector<Keyed> voxel_keys(std::span<const Eigen::Vector3f> points, double vo
   std::vector<Keyed> keys(points.size());
   for (std::size_t i = 0; i < points.size(); ++i) {
     const Eigen::Vector3d c = ((points[i] - lo).cast<double>() * inv).array().floor();
-    const auto clampc = [](double v) { return std::uint64_t(std::clamp(v, 0.0, 2097151.0)); };
-    keys[i] = {(clampc(c.x()) << 42) | (clampc(c.y()) << 21) | clampc(c.z()), std::uint32_t(i)};
+    const auto clampc = [](double v) { return std::uint64_t(std::clamp(v, 0.0, kLastCell)); };
+    keys[i] = {(clampc(c.x()) << (2 * kCellBits)) | (clampc(c.y()) << kCellBits) | clampc(c.z()), std::uint32_t(i)};
   }
   std::sort(keys.begin(), keys.end(),
             [](const Keyed& a, const Keyed& b) { return a.key != b.key ? a.key < b.key : a.index < b.index; });

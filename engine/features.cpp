@@ -9,6 +9,17 @@
 
 namespace jishou {
 
+namespace {
+// FPFH: three angle histograms of kBinsPerAngle bins, each block normalised to kBlockTotal.
+constexpr int kBinsPerAngle = 11, kAngles = 3, kFpfhBins = kBinsPerAngle * kAngles;
+constexpr float kBlockTotal = 100.0f;
+// Relative slack of the bounded neighbour searches at the radius (the exact test follows).
+constexpr double kSearchSlack = 1e-6;
+// Floor of a neighbour's distance (m) in FPFH's 1/d weighting (a duplicate point stays finite).
+constexpr float kSmallestWeightDistance = 1e-6f;
+static_assert(kFpfhBins == std::tuple_size_v<Fpfh>);
+}  // namespace
+
 void orient_away_from(std::span<const Eigen::Vector3f> points, std::span<Eigen::Vector3f> normals,
                       const Eigen::Vector3f& centre) {
   for (std::size_t i = 0; i < points.size(); ++i)
@@ -23,7 +34,7 @@ std::vector<Eigen::Vector3f> estimate_normals(std::span<const Eigen::Vector3f> p
   if (curvature) curvature->assign(n, 0.0f);
   const std::size_t k = std::size_t(std::max(3, settings.k));
   const float r2 = settings.max_radius > 0 ? float(settings.max_radius * settings.max_radius) : INFINITY;
-  const float reach = std::isfinite(r2) ? float(settings.max_radius * (1 + 1e-6)) : 0.0f;  // bounded search, exact test below
+  const float reach = std::isfinite(r2) ? float(settings.max_radius * (1 + kSearchSlack)) : 0.0f;  // bounded search, exact test below
   tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 256), [&](const auto& range) {
     std::vector<std::uint32_t> idx(k);
     std::vector<float> d2(k);
@@ -86,15 +97,15 @@ Eigen::Vector3f pair_features(const Eigen::Vector3f& p1, const Eigen::Vector3f& 
 
 namespace {
 inline int bin11(float x, float lo, float hi) {
-  const int b = int((x - lo) / (hi - lo) * 11.0f);
-  return std::clamp(b, 0, 10);
+  const int b = int((x - lo) / (hi - lo) * float(kBinsPerAngle));
+  return std::clamp(b, 0, kBinsPerAngle - 1);
 }
 inline void normalise_blocks(float* h) {
-  for (int b = 0; b < 3; ++b) {
+  for (int b = 0; b < kAngles; ++b) {
     float s = 0;
-    for (int i = 0; i < 11; ++i) s += h[b * 11 + i];
+    for (int i = 0; i < kBinsPerAngle; ++i) s += h[b * kBinsPerAngle + i];
     if (s > 0)
-      for (int i = 0; i < 11; ++i) h[b * 11 + i] *= 100.0f / s;
+      for (int i = 0; i < kBinsPerAngle; ++i) h[b * kBinsPerAngle + i] *= kBlockTotal / s;
   }
 }
 }  // namespace
@@ -104,7 +115,7 @@ std::vector<Fpfh> compute_fpfh(std::span<const Eigen::Vector3f> points, std::spa
                                const FpfhSettings& settings) {
   const std::size_t n = points.size();
   const float radius = float(settings.radius);
-  const float reach = float(settings.radius * (1 + 1e-6));
+  const float reach = float(settings.radius * (1 + kSearchSlack));
   const std::size_t kmax = std::size_t(std::max(1, settings.max_neighbours)) + 1;
   // Neighbour lists (within the radius, nearest kmax, self excluded) for every point.
   std::vector<std::uint32_t> nb_idx(n * kmax);
@@ -128,8 +139,8 @@ std::vector<Fpfh> compute_fpfh(std::span<const Eigen::Vector3f> points, std::spa
       for (std::size_t j = 0; j < c; ++j) {
         const Eigen::Vector3f f = pair_features(points[i], normals[i], points[idx[j]], normals[idx[j]]);
         h[bin11(f.x(), -float(M_PI), float(M_PI))] += 1;
-        h[11 + bin11(f.y(), -1.0f, 1.0f)] += 1;
-        h[22 + bin11(f.z(), -1.0f, 1.0f)] += 1;
+        h[kBinsPerAngle + bin11(f.y(), -1.0f, 1.0f)] += 1;
+        h[2 * kBinsPerAngle + bin11(f.z(), -1.0f, 1.0f)] += 1;
       }
       normalise_blocks(h.data());
       spfh[i] = h;
@@ -141,13 +152,13 @@ std::vector<Fpfh> compute_fpfh(std::span<const Eigen::Vector3f> points, std::spa
       const std::uint32_t i = query[q];
       Fpfh acc{};
       for (std::size_t j = 0; j < nb_count[i]; ++j) {
-        const float w = 1.0f / std::max(std::sqrt(nb_d2[i * kmax + j]), 1e-6f);
+        const float w = 1.0f / std::max(std::sqrt(nb_d2[i * kmax + j]), kSmallestWeightDistance);
         const Fpfh& s = spfh[nb_idx[i * kmax + j]];
-        for (int b = 0; b < 33; ++b) acc[b] += w * s[b];
+        for (int b = 0; b < kFpfhBins; ++b) acc[b] += w * s[b];
       }
       normalise_blocks(acc.data());
       Fpfh f;
-      for (int b = 0; b < 33; ++b) f[b] = spfh[i][b] + acc[b];
+      for (int b = 0; b < kFpfhBins; ++b) f[b] = spfh[i][b] + acc[b];
       normalise_blocks(f.data());
       out[q] = f;
     }

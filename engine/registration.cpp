@@ -24,8 +24,8 @@ constexpr double kIndexCellVoxels = 0.7;
 constexpr std::uint64_t kSaltScorePoints = 0x5C0E, kSaltRescoring = 0xF1E, kSaltRescoringScan = 0x5CA,
                         kSaltFinal = 0xF17E, kYawSeedIndex = 0xCE00;
 // Scan noise: points sampled from the final crop, each with this many neighbours for its local
-// plane (the residual of the smallest PCA axis).
-constexpr std::size_t kNoiseSamples = 300, kNoiseNeighbours = 12;
+// plane (the residual of the smallest PCA axis; a point with fewer found is skipped).
+constexpr std::size_t kNoiseSamples = 300, kNoiseNeighbours = 12, kMinPlaneNeighbours = 4;
 constexpr std::uint64_t kSaltNoise = 0x4015E;
 // A refined pose is distinct from the final one beyond this shift (× template size) or rotation.
 constexpr double kDistinctShiftOfSize = 0.1, kDistinctRotationDeg = 10.0;
@@ -55,8 +55,7 @@ Eigen::Vector3f centroid_f(std::span<const Eigen::Vector3f> pts) {
 std::vector<Eigen::Vector3f> crop_to_template(std::span<const Eigen::Vector3f> scan, const Similarity& T,
                                               const Eigen::Vector3f& tlo, const Eigen::Vector3f& thi, double margin) {
   std::vector<Eigen::Vector3f> out;
-  const Eigen::Vector3f ext = (thi - tlo);
-  const Eigen::Vector3f m = (ext.array() * 0.0f + float(margin)).matrix();
+  const Eigen::Vector3f m = Eigen::Vector3f::Constant(float(margin));
   const Eigen::Vector3f lo = tlo - m.cwiseQuotient(T.s.cast<float>()), hi = thi + m.cwiseQuotient(T.s.cast<float>());
   for (const auto& q : scan) {
     const Eigen::Vector3f p = T.apply_inverse(q.cast<double>()).cast<float>();
@@ -442,7 +441,7 @@ class RegistrationChain {
     float d2[kNoiseNeighbours];
     for (const auto& q : pick(crop, kNoiseSamples, st_.seed ^ kSaltNoise)) {
       const std::size_t n = tree.knn(q, kNoiseNeighbours, idx, d2);
-      if (n < 4) continue;
+      if (n < kMinPlaneNeighbours) continue;
       Eigen::Vector3d m = Eigen::Vector3d::Zero();
       for (std::size_t i = 0; i < n; ++i) m += crop[idx[i]].cast<double>();
       m /= double(n);

@@ -7,6 +7,13 @@
 namespace jishou {
 
 namespace {
+// The template's radius is this quantile of its points' distances to their centroid (tenths).
+constexpr std::size_t kRadiusQuantileTenths = 9;
+// The robust re-centring stops when fewer scan points than this lie within reach.
+constexpr std::size_t kMinPointsInReach = 10;
+// Floor of the template's mean distance (m) the scale divides by.
+constexpr double kSmallestMeanDistance = 1e-12;
+
 Eigen::Vector3d centroid(std::span<const Eigen::Vector3f> pts) {
   Eigen::Vector3d c = Eigen::Vector3d::Zero();
   for (const auto& p : pts) c += p.cast<double>();
@@ -42,8 +49,8 @@ ScaleEstimate estimate_scale(std::span<const Eigen::Vector3f> scan, std::span<co
     std::vector<double> d;
     d.reserve(templ.size());
     for (const auto& p : templ) d.push_back((p.cast<double>() - ct).norm());
-    std::nth_element(d.begin(), d.begin() + std::ptrdiff_t(d.size() * 9 / 10), d.end());
-    rt = d[d.size() * 9 / 10];
+    std::nth_element(d.begin(), d.begin() + std::ptrdiff_t(d.size() * kRadiusQuantileTenths / 10), d.end());
+    rt = d[d.size() * kRadiusQuantileTenths / 10];
   }
   // Like with like: the template's mean distance over its points within the same reach.
   double mt = 0;
@@ -76,9 +83,9 @@ ScaleEstimate estimate_scale(std::span<const Eigen::Vector3f> scan, std::span<co
     near.clear();
     for (const auto& p : scan)
       if ((p.cast<double>() - c).norm() <= reach) near.push_back(p);
-    if (near.size() < 10) break;
+    if (near.size() < kMinPointsInReach) break;
     c = centroid(near);
-    scale = std::clamp(mean_distance(near, c) / std::max(mt, 1e-12), e.lo, e.hi);
+    scale = std::clamp(mean_distance(near, c) / std::max(mt, kSmallestMeanDistance), e.lo, e.hi);
   }
   e.robust = scale;
   e.centre = c;

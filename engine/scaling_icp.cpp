@@ -12,6 +12,18 @@
 
 namespace jishou {
 
+namespace {
+// Floor of the moment sums the scale step divides by (a zero-extent axis keeps a finite scale).
+constexpr double kMomentFloor = 1e-300;
+// The alternation of rotation and scale has converged when no scale changes by more than this
+// relative amount.
+constexpr double kScaleConvergence = 1e-12;
+// Added to the largest diagonal before the ridge is applied (an all-zero system stays solvable).
+constexpr double kRidgeFloor = 1e-30;
+// Floor of the template size (m) the translation change is measured against.
+constexpr double kSmallestTemplateSize = 1e-9;
+}  // namespace
+
 Similarity solve_scaled_pairs(std::span<const Eigen::Vector3d> p, std::span<const Eigen::Vector3d> q,
                               std::span<const double> w, const Similarity& init,
                               const ScalingIcpSettings& settings) {
@@ -47,15 +59,15 @@ Similarity solve_scaled_pairs(std::span<const Eigen::Vector3d> p, std::span<cons
     const Eigen::Vector3d num = (R.transpose() * Cqa).diagonal();
     Eigen::Vector3d s_new;
     if (settings.isotropic) {
-      const double c = num.sum() / std::max(aa.sum(), 1e-300);
+      const double c = num.sum() / std::max(aa.sum(), kMomentFloor);
       s_new = Eigen::Vector3d::Constant(c);
     } else {
-      s_new = num.cwiseQuotient(aa.cwiseMax(1e-300));
+      s_new = num.cwiseQuotient(aa.cwiseMax(kMomentFloor));
     }
     s_new = s_new.cwiseMax(settings.scale_lo).cwiseMin(settings.scale_hi);
     const double ds = ((s_new - s).cwiseAbs().cwiseQuotient(s)).maxCoeff();
     s = s_new;
-    if (ds < 1e-12) break;
+    if (ds < kScaleConvergence) break;
   }
   T.R = R;
   T.s = s;
@@ -87,7 +99,7 @@ Similarity point_to_plane_step(const std::vector<Eigen::Vector3d>& P, const std:
     A += J * J.transpose();
     b -= J * r;
   }
-  A.diagonal().array() += kNormalEquationRidge * (A.diagonal().maxCoeff() + 1e-30);
+  A.diagonal().array() += kNormalEquationRidge * (A.diagonal().maxCoeff() + kRidgeFloor);
   const Eigen::Matrix<double, 7, 1> d = A.ldlt().solve(b);
   Similarity N = T;
   if (!d.allFinite()) return N;
@@ -137,7 +149,7 @@ ScalingIcpResult scaling_icp(const NearestIndex& templ_index, std::span<const Ei
     lo = lo.cwiseMin(v);
     hi = hi.cwiseMax(v);
   }
-  const double scale_len = std::max(1e-9, double((hi - lo).norm()));  // translation change relative to size
+  const double scale_len = std::max(kSmallestTemplateSize, double((hi - lo).norm()));  // translation change relative to size
   // Matches both directions at pose T within `cut` (world units); unmatched pairs get +inf.
   const auto correspond = [&](const Similarity& X, double cut) {
     const Eigen::Matrix3d Rt = X.R.transpose();

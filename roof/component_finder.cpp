@@ -22,6 +22,14 @@ constexpr double kCrestStretchM = 0.1;   // crest votes: one per stretch this lo
 constexpr double kCrestWindowM = 0.12;   // crest line: points this near the most common height (m)
 constexpr double kCrestHuberM = 0.02;    // and its Huber threshold (m)
 constexpr int kCrestRounds = 5;
+constexpr std::size_t kCrestMinPoints = 10;  // a crest line needs this many points (fewer: the histogram's height)
+constexpr double kWenShouEndShare = 0.25;   // a wen shou stands within this share of the main ridge from its end
+// Tao shou: points beyond the eave corner from kCornerClearM to the corner reach, within
+// kCornerHalfWidthM of the corner's diagonal, from kCornerDropM below to kCornerRiseM above it (m).
+constexpr double kCornerClearM = 0.02, kCornerHalfWidthM = 0.5, kCornerRiseM = 0.05, kCornerDropM = 1.6;
+constexpr double kTileEndDropMaxM = 0.6;  // a tile end's points reach at most this far under the eave line (m)
+constexpr double kTileEndOutM = 0.02;     // its hanging part: this far out of the eave line and below the drop (m)
+constexpr double kFrameMarginM = 2.0;     // points this far beyond the roof's plan half-sizes are searched (m)
 constexpr double kTileEndRiseM = 0.1;    // a tile end's points reach this far over the eave line (m)
 constexpr double kTileEndInsideM = 0.03; // and this far inside it and beside its hanging part (m)
 constexpr double kApexRadiusM = 0.9;     // the finial stands within this plan distance of the apex
@@ -107,7 +115,7 @@ Crest fit_crest(const std::vector<CorridorPoint>& cp) {
   std::vector<Eigen::Vector2d> near;
   for (const auto& c : cp)
     if (c.d < kCrestLateralM && std::abs(c.h - crest.a) < kCrestWindowM) near.emplace_back(c.s, c.h);
-  if (near.size() < 10) return crest;
+  if (near.size() < kCrestMinPoints) return crest;
   const RobustLine line = robust_line(near, kCrestHuberM, kCrestRounds);
   if (line.ok) crest.a = line.a, crest.b = line.b;
   return crest;
@@ -320,7 +328,7 @@ void search_ridges(Finder& F) {
     std::vector<CorridorPoint> middle;
     for (const auto& c : corridor[ri])
       if (c.s > kMainCrestShare * L && c.s < (1 - kMainCrestShare) * L) middle.push_back(c);
-    crests.push_back(fit_crest(middle.size() >= 10 ? middle : corridor[ri]));
+    crests.push_back(fit_crest(middle.size() >= kCrestMinPoints ? middle : corridor[ri]));
   }
   if (F.m.form == RoofForm::pyramid) {  // the finial over the apex, before the hips' upper ends
     double crest_h = 0;
@@ -344,7 +352,7 @@ void search_ridges(Finder& F) {
       for (int end = 0; end < 2; ++end) {
         const Bump* pick = nullptr;
         for (const auto& b : bumps) {
-          const bool near = end == 0 ? b.mid() < 0.25 * L : b.mid() > 0.75 * L;
+          const bool near = end == 0 ? b.mid() < kWenShouEndShare * L : b.mid() > (1 - kWenShouEndShare) * L;
           if (near && (!pick || b.fps.size() > pick->fps.size())) pick = &b;  // the largest: a tail may come apart
         }
         if (!pick) {
@@ -383,8 +391,8 @@ void search_corners(Finder& F) {
       const Eigen::Vector3d& f = F.pts[k].f;
       const Eigen::Vector2d d = f.head<2>() - c.p.head<2>();
       const double t = d.dot(out), l = d.dot(side);
-      if (F.claimed[k] || t < 0.02 || t > F.st.corner_reach_m || std::abs(l) > 0.5) continue;
-      if (f.z() > c.p.z() + 0.05 || f.z() < c.p.z() - 1.6 || !off_roof(F, f)) continue;
+      if (F.claimed[k] || t < kCornerClearM || t > F.st.corner_reach_m || std::abs(l) > kCornerHalfWidthM) continue;
+      if (f.z() > c.p.z() + kCornerRiseM || f.z() < c.p.z() - kCornerDropM || !off_roof(F, f)) continue;
       fps.push_back(k);
     }
     if (fps.size() < F.st.min_points) {
@@ -418,8 +426,8 @@ void search_eaves(Finder& F) {
       const Eigen::Vector2d d = f.head<2>() - a;
       const double t = d.dot(along), w = d.dot(out);
       if (F.claimed[k] || w < -kTileEndInsideM || w > F.st.eave_reach_m || t < F.st.corner_clear_m || t > len - F.st.corner_clear_m) continue;
-      if (f.z() > e.a.z() + kTileEndRiseM || f.z() < e.a.z() - 0.6 || !off_roof(F, f)) continue;
-      near.push_back({t, w, k, w >= 0.02 && f.z() < e.a.z() - F.st.tile_end_drop_m});
+      if (f.z() > e.a.z() + kTileEndRiseM || f.z() < e.a.z() - kTileEndDropMaxM || !off_roof(F, f)) continue;
+      near.push_back({t, w, k, w >= kTileEndOutM && f.z() < e.a.z() - F.st.tile_end_drop_m});
     }
     std::sort(near.begin(), near.end(), [](const Near& x, const Near& y) { return x.t != y.t ? x.t < y.t : x.k < y.k; });
     int found = 0;
@@ -478,7 +486,8 @@ std::string slot_label(Category c, Beast b, const char* other_pinyin) {
 
 ComponentSearch find_components(const Cloud& cloud, const RoofModel& m, const ComponentFinderSettings& st) {
   Finder F{m, st, {}, {}, {}};
-  const double X = std::max(m.half_length, m.lower_half_length) + 2.0, Y = std::max(m.half_depth, m.lower_half_depth) + 2.0;
+  const double X = std::max(m.half_length, m.lower_half_length) + kFrameMarginM,
+               Y = std::max(m.half_depth, m.lower_half_depth) + kFrameMarginM;
   for (std::size_t i = 0; i < cloud.size(); ++i) {
     const Eigen::Vector3d f = m.to_frame(cloud.point(i));
     if (std::abs(f.x()) <= X && std::abs(f.y()) <= Y) F.pts.push_back({f, i});

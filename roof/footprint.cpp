@@ -19,6 +19,9 @@ constexpr double kLineHuberM = 0.05;    // Huber threshold of the side line fits
 constexpr double kStepBinM = 0.1;       // bins of the inward sweep looking for the upper eave
 constexpr double kStepShare = 0.6;      // a side has an upper eave when this share of its strips shows the step
 constexpr int kRefineRounds = 2;
+constexpr double kOutsideDepthM = 0.2;  // the inward sweep starts this far outside the outer edge (m)
+constexpr double kSweepShare = 0.5;     // and reaches this share of the half-size across the side
+constexpr double kMinEaveStepM = 0.3;   // an upper eave lies at least this far inside the outer one (m)
 constexpr int kLineRounds = 10;        // reweightings of the side line fits
 
 struct Frame {
@@ -82,7 +85,7 @@ Line upper_edge(const std::vector<Eigen::Vector3d>& pts, const Frame& f, int k, 
     const Eigen::Vector2d tw = side_coords(f.uv(p), k).reverse();
     if (std::abs(tw.x()) > reach) continue;
     const double depth = outer.offset + outer.beta * tw.x() - tw.y();  // inward from the outer edge
-    if (depth < -0.2 || depth > 0.5 * across_half) continue;
+    if (depth < -kOutsideDepthM || depth > kSweepShare * across_half) continue;
     bins[int(std::floor(tw.x() / kStripM))][int(std::floor(depth / kStepBinM))].push_back({tw.y(), p.z()});
   }
   const std::size_t strips_total = bins.size();
@@ -154,7 +157,7 @@ Footprint footprint(const TopSurface& top, const RoofRegion& region, double min_
     outer[k] = outer_edge(pts, f, k, k < 2 ? half.x() : half.y());
     if (outer[k].ok)
       upper[k] = upper_edge(pts, f, k, k < 2 ? half.x() : half.y(), k < 2 ? half.y() : half.x(), outer[k], min_step);
-    all = all && outer[k].ok && upper[k].ok && upper[k].offset < outer[k].offset - 0.3;
+    all = all && outer[k].ok && upper[k].ok && upper[k].offset < outer[k].offset - kMinEaveStepM;
   }
   if (all) {
     Eigen::Vector2d upper_half;

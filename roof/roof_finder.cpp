@@ -11,6 +11,11 @@
 
 namespace jishou {
 
+namespace {
+// Points drawn for the survey's median spacing (the sparse-survey check).
+constexpr std::size_t kSpacingSamples = 20000;
+}  // namespace
+
 std::string_view to_string(RoofFindingStatus s) {
   switch (s) {
     case RoofFindingStatus::found: return "found";
@@ -30,7 +35,7 @@ RoofFinding find_roof(const Cloud& cloud, const RoofFinderSettings& st) {
     out.reason = out.fit.reason;
     return out;
   }
-  out.spacing_m = cloud.size() >= 2 ? median_spacing(cloud, 20000, st.seed) : 0.0;
+  out.spacing_m = cloud.size() >= 2 ? median_spacing(cloud, kSpacingSamples, st.seed) : 0.0;
   const double need = st.spacing_share * st.smallest_component_m;
   if (out.spacing_m > need) {
     out.status = RoofFindingStatus::too_sparse;

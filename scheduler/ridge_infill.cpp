@@ -12,6 +12,10 @@
 namespace jishou {
 
 namespace {
+// A row whose fitted spacing is at most this (m) is no row of beasts (coincident detections).
+constexpr double kMinRowSpacingM = 0.05;
+// A row running steeper than this horizontal length per step (m) has no facing of its own.
+constexpr double kMinPlanStepM = 1e-6;
 
 using Eigen::Vector3d;
 
@@ -89,12 +93,12 @@ std::vector<Detection> ridge_infill(const std::vector<Detection>& detections, co
     }
     const Vector3d A(median(ax), median(ay), median(az));
     const double spacing = S.norm();
-    if (!(spacing > 0.05) || spacing > link) continue;
+    if (!(spacing > kMinRowSpacingM) || spacing > link) continue;
     std::size_t inliers = 0;
     for (const Member* p : m) inliers += (p->centre - (A + double(p->k) * S)).norm() <= s.max_residual * spacing;
     if (double(inliers) < s.min_inlier_fraction * double(m.size())) continue;
     const Vector3d down(-S.x(), -S.y(), 0);  // towards the immortal: the way the row's beasts face
-    const std::optional<Vector3d> facing = down.norm() > 1e-6 ? std::optional<Vector3d>(down.normalized()) : std::nullopt;
+    const std::optional<Vector3d> facing = down.norm() > kMinPlanStepM ? std::optional<Vector3d>(down.normalized()) : std::nullopt;
     if (facings && facing)
       for (const Member* p : m)
         if ((p->centre - (A + double(p->k) * S)).norm() <= s.max_residual * spacing) facings->push_back({p->det, *facing});

@@ -37,6 +37,10 @@ add_test(NAME layering COMMAND bash ${PROJECT_SOURCE_DIR}/scripts/check_layering
 add_test(NAME layering_catches_a_violation
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/layering_violation_test.sh ${PROJECT_SOURCE_DIR})
 # One definition rule: no two files define a namespace-scope type of one qualified name.
+# No function of engine/, scheduler/, roof/ over 120 lines (issue 13); an injected one fails.
+add_test(NAME function_length COMMAND bash ${PROJECT_SOURCE_DIR}/scripts/check_function_length.sh ${PROJECT_SOURCE_DIR})
+add_test(NAME function_length_catches_a_long_one
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/function_length_violation_test.sh ${PROJECT_SOURCE_DIR})
 add_test(NAME type_names COMMAND bash ${PROJECT_SOURCE_DIR}/scripts/check_type_names.sh ${PROJECT_SOURCE_DIR})
 add_test(NAME type_names_catch_a_clash
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/type_names_violation_test.sh ${PROJECT_SOURCE_DIR})

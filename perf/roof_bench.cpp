@@ -3,7 +3,7 @@
 // (the baseline, same run) and withheld (--detect cloud). Prints per seed the fraction of true
 // components placed within LoD 300 and the false placements of both, the grade and — with the
 // roof type not given — the roof type right per building, the roof stage's share of the cloud
-// run's time, and the ratio of the two runs' times. Synthesis is outside the timings.
+// run's time, the ratio of the two runs' times and the buildings whose roof was not found. Synthesis is outside the timings.
 #include <benchmark/benchmark.h>
 #include <sys/resource.h>
 
@@ -44,7 +44,7 @@ void BM_RoofFromCloud(benchmark::State& state) {
   const jishou::ComplexReport rep = jishou::synth_complex(lib, 12, seed, root / "site");
   nlohmann::ordered_json given, cloud;
   double roof_seconds = 0, given_s = 0, cloud_s = 0;
-  int types_right = 0, grades_right = 0;
+  int types_right = 0, grades_right = 0, roofs_missed = 0;
   for (auto _ : state) {
     auto t0 = std::chrono::steady_clock::now();
     given = run(root / "site", root / "given", lib, jishou::DetectSource::given);
@@ -57,8 +57,12 @@ void BM_RoofFromCloud(benchmark::State& state) {
   for (const auto& b : rep.buildings) {
     const std::string id = b.dir.filename().string();
     const auto roof = nlohmann::json::parse(std::ifstream(root / "cloud" / id / "roof.json"));
-    roof_seconds += roof["seconds"]["fit"].get<double>() + roof["seconds"]["components"].get<double>();
     const auto truth = nlohmann::json::parse(std::ifstream(b.dir / "truth.json"));
+    if (roof.value("status", "") != "found") {  // no roof: its grade and type count as wrong
+      ++roofs_missed;
+      continue;
+    }
+    roof_seconds += roof["seconds"]["fit"].get<double>() + roof["seconds"]["components"].get<double>();
     grades_right += roof["grade"] == truth["grade"];
     // The roof type with none given: the fit's model selection alone.
     const jishou::RoofFinding f = jishou::find_roof(jishou::read_cloud(b.dir / "scan.ply"), jishou::roof_finder_settings(lib, ""));
@@ -74,6 +78,7 @@ void BM_RoofFromCloud(benchmark::State& state) {
   state.counters["grades_right"] = grades_right;
   state.counters["types_right_not_given"] = types_right;
   state.counters["buildings"] = double(rep.buildings.size());
+  state.counters["roofs_not_found"] = roofs_missed;
   state.counters["roof_stage_share"] = roof_seconds / std::max(cloud_s, 1e-9);
   state.counters["cloud_over_given_time"] = cloud_s / std::max(given_s, 1e-9);
   rusage ru{};

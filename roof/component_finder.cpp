@@ -11,15 +11,17 @@
 #include <fmt/format.h>
 
 #include "engine/kdtree.hpp"
+#include "library/log.hpp"
 
 namespace jishou {
 namespace {
 
 constexpr double kCrestBinM = 0.02;      // crest height histogram bins (m)
-constexpr double kCrestLateralM = 0.15;  // crest points: this near the crest line in plan (m)
+constexpr double kCrestLateralM = 0.15;  // crest points: this near the solid's plan offset (m)
 constexpr double kCrestMinM = 0.08, kCrestMaxM = 1.5;  // crest heights looked for over the junction (m)
 constexpr double kCrestStretchM = 0.1;   // crest votes: one per stretch this long (m)
-constexpr double kCrestWindowM = 0.12;   // crest line: points this near the most common height (m)
+constexpr double kCrestWindowM = 0.12;   // crest line: stretch tops this near the most common height (m)
+constexpr double kCrestOffsetStepM = 0.05;  // the solid's plan offset is searched in these steps (m)
 constexpr double kCrestHuberM = 0.02;    // and its Huber threshold (m)
 constexpr int kCrestRounds = 5;
 constexpr std::size_t kCrestMinPoints = 10;  // a crest line needs this many points (fewer: the histogram's height)
@@ -68,6 +70,7 @@ RidgeGeom ridge_geom(const RidgeLine& r, double reach) {
 
 struct Proj {
   double s = 0, d = std::numeric_limits<double>::infinity(), zc = 0;
+  double side = 1;  // +1 when the point lies left of the ridge's direction, −1 right
 };
 
 // Plan projection onto the polyline: arc length, plan distance, crest height there.
@@ -78,13 +81,15 @@ Proj project(const RidgeGeom& g, const Eigen::Vector3d& p) {
     const Eigen::Vector2d ab = b - a;
     const double t = std::clamp((q - a).dot(ab) / std::max(ab.squaredNorm(), 1e-12), 0.0, 1.0);
     const double d = (a + t * ab - q).norm();
-    if (d < best.d) best = {g.s[i - 1] + t * (g.s[i] - g.s[i - 1]), d, g.pts[i - 1].z() + t * (g.pts[i].z() - g.pts[i - 1].z())};
+    const double cross = ab.x() * (q - a).y() - ab.y() * (q - a).x();
+    if (d < best.d)
+      best = {g.s[i - 1] + t * (g.s[i] - g.s[i - 1]), d, g.pts[i - 1].z() + t * (g.pts[i].z() - g.pts[i - 1].z()), cross < 0 ? -1.0 : 1.0};
   }
   return best;
 }
 
 struct CorridorPoint {
-  double s, h, d;     // along the ridge; height over the slope junction; plan distance
+  double s, h, d, o;  // along the ridge; height over the slope junction; plan distance; signed (+ left of the ridge)
   std::size_t fp;     // index into the frame points
 };
 
@@ -93,28 +98,90 @@ struct Crest {
   double at(double s) const { return a + b * s; }
 };
 
-// The ridge solid's top over the slope junction: the most common height of the corridor's points
-// near the crest line (its flat top is seen all along, between and beside the components).
-Crest fit_crest(const std::vector<CorridorPoint>& cp) {
-  // Votes of distinct stretches along the ridge, not of points: a densely scanned end face or
-  // one component must not outvote the crest seen along the whole ridge.
-  std::set<std::pair<int, int>> seen;  // (h bin, s bin)
-  for (const auto& c : cp)
-    if (c.d < kCrestLateralM && c.h > kCrestMinM && c.h < kCrestMaxM)
-      seen.insert({int(std::floor(c.h / kCrestBinM)), int(std::floor(c.s / kCrestStretchM))});
+// The two highest heights of a set of points (−inf where fewer).
+struct Top2 {
+  double a = -INFINITY, b = -INFINITY;
+  void add(double h) {
+    if (h > a) b = a, a = h;
+    else if (h > b) b = h;
+  }
+};
+
+// The corridor's crest-height points (kCrestMinM..kCrestMaxM over the junction) binned by
+// stretch (kCrestStretchM along the ridge) and plan offset (kCrestOffsetStepM across): each
+// bin's two highest, so a band of bins gives its stretch top without another pass.
+struct CrestBins {
+  int lateral_bins = 0;
+  std::map<int, std::vector<Top2>> by_stretch;  // stretch → per offset bin
+
+  CrestBins(const std::vector<CorridorPoint>& cp, double corridor)
+      : lateral_bins(int(std::ceil(2 * corridor / kCrestOffsetStepM))) {
+    for (const auto& c : cp) {
+      if (c.h <= kCrestMinM || c.h >= kCrestMaxM) continue;
+      const int lb = std::clamp(int(std::floor((c.o + corridor) / kCrestOffsetStepM)), 0, lateral_bins - 1);
+      auto [it, fresh] = by_stretch.try_emplace(int(std::floor(c.s / kCrestStretchM)), std::size_t(lateral_bins));
+      it->second[std::size_t(lb)].add(c.h);
+    }
+  }
+  // Per stretch: the second highest point in offset bins [lo, hi) (one stray return does not
+  // lift it); stretches with fewer than two points there are left out.
+  std::map<int, double> tops(int lo, int hi) const {
+    std::map<int, double> out;
+    for (const auto& [k, bins] : by_stretch) {
+      Top2 t;
+      for (int b = std::max(lo, 0); b < std::min(hi, lateral_bins); ++b) t.add(bins[std::size_t(b)].a), t.add(bins[std::size_t(b)].b);
+      if (std::isfinite(t.b)) out[k] = t.b;
+    }
+    return out;
+  }
+};
+
+double median_of(std::vector<double> v) {
+  if (v.empty()) return NAN;
+  std::nth_element(v.begin(), v.begin() + std::ptrdiff_t(v.size() / 2), v.end());
+  return v[v.size() / 2];
+}
+
+// Where across the corridor the ridge solid stands: the band of offset bins (kCrestLateralM
+// either side) whose typical stretch top (the median over stretches: the components stand on
+// fewer than half of them) is highest. The fitted slopes' junction can miss the solid by a few
+// decimetres (a gable ridge sits on the verge, not on the fitted edge). Returns the band's first bin.
+int crest_band(const CrestBins& bins, int band) {
+  int best_lo = (bins.lateral_bins - band) / 2;
+  double best = -INFINITY;
+  const std::size_t stretches = bins.tops(0, bins.lateral_bins).size();
+  for (int lo = 0; lo + band <= bins.lateral_bins; ++lo) {
+    std::vector<double> tops;
+    for (const auto& [k, t] : bins.tops(lo, lo + band)) tops.push_back(t);
+    if (tops.size() * 2 < stretches) continue;  // a band seen on fewer than half the stretches
+    const double m = median_of(tops);
+    if (m > best + kCrestBinM) best = m, best_lo = lo;
+  }
+  return best_lo;
+}
+
+// The ridge solid's top over the slope junction: the most common stretch top near the solid's
+// plan offset (its flat top is seen all along, between and beside the components), then a line
+// through the stretch tops near that height (the fitted slopes need not run exactly parallel to
+// the solid's top). Stretch tops, not points: a densely scanned side face or one component must
+// not outvote the crest seen along the whole ridge.
+Crest fit_crest(const std::vector<CorridorPoint>& cp, double corridor) {
+  const CrestBins bins(cp, corridor);
+  const int band = int(std::lround(2 * kCrestLateralM / kCrestOffsetStepM));
+  const int lo = crest_band(bins, band);
+  log_debug("crest: solid at {:+.2f} m beside the ridge line", (lo + 0.5 * band) * kCrestOffsetStepM - corridor);
+  const std::map<int, double> tops = bins.tops(lo, lo + band);
   std::map<int, int> hist;  // kCrestBinM bins of h → stretches
-  for (const auto& [hb, sb] : seen) ++hist[hb];
+  for (const auto& [k, t] : tops) ++hist[int(std::floor(t / kCrestBinM))];
   Crest crest;
   int best = 0;
   for (const auto& [k, n] : hist) {
     const int smooth = n + (hist.count(k - 1) ? hist.at(k - 1) : 0) + (hist.count(k + 1) ? hist.at(k + 1) : 0);
     if (smooth > best) best = smooth, crest.a = (k + 0.5) * kCrestBinM;
   }
-  // Then a line through the crest points near that height: the fitted slopes need not run exactly
-  // parallel to the ridge solid's top.
   std::vector<Eigen::Vector2d> near;
-  for (const auto& c : cp)
-    if (c.d < kCrestLateralM && std::abs(c.h - crest.a) < kCrestWindowM) near.emplace_back(c.s, c.h);
+  for (const auto& [k, t] : tops)
+    if (std::abs(t - crest.a) < kCrestWindowM) near.emplace_back((k + 0.5) * kCrestStretchM, t);
   if (near.size() < kCrestMinPoints) return crest;
   const RobustLine line = robust_line(near, kCrestHuberM, kCrestRounds);
   if (line.ok) crest.a = line.a, crest.b = line.b;
@@ -313,14 +380,15 @@ void search_ridges(Finder& F) {
     const RidgeLine& r = ridges[std::size_t(best)];
     const double h = F.pts[k].f.z() - bp.zc;
     // Where a ridge joins a taller one (its inner end) the solids merge: no component there.
-    if (r.kind != RidgeKind::main && bp.s > r.length() - F.st.junction_clear_m) continue;
+    const bool under_crown = r.kind == RidgeKind::hip || r.kind == RidgeKind::gable;
+    if (r.kind != RidgeKind::main && bp.s > r.length() - (under_crown ? F.st.crown_clear_m : F.st.junction_clear_m)) continue;
     if (h > (r.kind == RidgeKind::main ? F.st.max_main_height_m : F.st.max_height_m)) continue;
-    corridor[std::size_t(best)].push_back({bp.s, h, bp.d, k});
+    corridor[std::size_t(best)].push_back({bp.s, h, bp.d, bp.side * bp.d, k});
   }
   std::vector<Crest> crests;
   for (std::size_t ri = 0; ri < ridges.size(); ++ri) {
     if (ridges[ri].kind != RidgeKind::main) {
-      crests.push_back(fit_crest(corridor[ri]));
+      crests.push_back(fit_crest(corridor[ri], F.st.corridor_m));
       continue;
     }
     // The main ridge's crest from its middle: the wen shou may cover half of a short ridge.
@@ -328,7 +396,7 @@ void search_ridges(Finder& F) {
     std::vector<CorridorPoint> middle;
     for (const auto& c : corridor[ri])
       if (c.s > kMainCrestShare * L && c.s < (1 - kMainCrestShare) * L) middle.push_back(c);
-    crests.push_back(fit_crest(middle.size() >= kCrestMinPoints ? middle : corridor[ri]));
+    crests.push_back(fit_crest(middle.size() >= kCrestMinPoints ? middle : corridor[ri], F.st.corridor_m));
   }
   if (F.m.form == RoofForm::pyramid) {  // the finial over the apex, before the hips' upper ends
     double crest_h = 0;
@@ -340,12 +408,18 @@ void search_ridges(Finder& F) {
     if (fps.size() >= F.st.min_points)
       F.out.components.push_back(F.make(Category::other, Beast::none, "baoding", "apex", fps, 0, slot_confidence(fps.size(), F.st)));
   }
+  for (std::size_t ri = 0; ri < ridges.size(); ++ri)
+    log_debug("{} ridge {}: crest {:.3f} m + {:.4f} s over the slopes' junction", to_string(ridges[ri].kind), ri, crests[ri].a,
+              crests[ri].b);
   for (std::size_t ri = 0; ri < ridges.size(); ++ri) {
     std::vector<CorridorPoint> free;
     for (const auto& c : corridor[ri])
       if (!F.claimed[c.fp]) free.push_back(c);
     const std::vector<Bump> bumps = bumps_over(free, crests[ri], F.st);
     const RidgeLine& r = ridges[ri];
+    for (const auto& bu : bumps)
+      log_debug("{} ridge {}: bump {:.2f}..{:.2f} m, {:.2f} m high, {} points", to_string(r.kind), ri, bu.s_lo, bu.s_hi, bu.height,
+                bu.fps.size());
     if (r.kind == RidgeKind::main) {
       // Wen shou: the largest bump at each end, within a quarter of the ridge.
       const double L = r.length();

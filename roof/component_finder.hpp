@@ -20,6 +20,8 @@ struct ComponentFinderSettings {
   double corridor_m = 0.45;      // plan half width of a ridge's search corridor (m)
   double end_reach_m = 0.6;      // the corridor runs on this far past a ridge's ends (m)
   double junction_clear_m = 0.3; // no component this near a ridge's inner end, where it joins another (m)
+  double crown_clear_m = 1.0;    // nor this near the inner end of a hip or gable ridge: the main ridge's end
+                                 // or the apex, where a wen shou or the finial stands over it (m)
   double max_height_m = 1.3;     // components on a ridge stand at most this high over its crest (m)
   double max_main_height_m = 4.0;  // on the main ridge (the wen shou are large) (m)
   double above_crest_m = 0.05;   // component points stand this far over the ridge crest (m)

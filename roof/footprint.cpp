@@ -9,6 +9,8 @@
 
 #include <opencv2/imgproc.hpp>
 
+#include "library/log.hpp"
+
 namespace jishou {
 namespace {
 
@@ -56,8 +58,28 @@ Line side_line(const std::vector<Eigen::Vector2d>& s) {
   return {r.ok, r.a, r.b, r.n};
 }
 
-// The outer edge of side k: per strip the second-outermost top point, then a robust line.
-Line outer_edge(const std::vector<Eigen::Vector3d>& pts, const Frame& f, int k, double along_half) {
+// Huber-IRLS location of the samples' w (a side line held parallel to the frame's axis), from
+// their median.
+Line level_line(const std::vector<Eigen::Vector2d>& s) {
+  if (s.empty()) return {};
+  std::vector<double> w;
+  for (const auto& q : s) w.push_back(q.y());
+  std::nth_element(w.begin(), w.begin() + std::ptrdiff_t(w.size() / 2), w.end());
+  double x = w[w.size() / 2];
+  for (int round = 0; round < kLineRounds; ++round) {
+    double num = 0, den = 0;
+    for (const auto& q : s) {
+      const double r = std::abs(q.y() - x), wt = r > kLineHuberM ? kLineHuberM / r : 1.0;
+      num += wt * q.y(), den += wt;
+    }
+    x = num / den;
+  }
+  return {true, x, 0.0, s.size()};
+}
+
+// The outer edge of side k: per strip the second-outermost top point, then a robust line (held
+// parallel to the frame's axis when `level`).
+Line outer_edge(const std::vector<Eigen::Vector3d>& pts, const Frame& f, int k, double along_half, bool level = false) {
   const double reach = kSideShare * along_half;
   std::map<int, std::pair<Eigen::Vector2d, Eigen::Vector2d>> strips;  // two outermost (t, w)
   const Eigen::Vector2d none(0, -std::numeric_limits<double>::infinity());
@@ -72,7 +94,7 @@ Line outer_edge(const std::vector<Eigen::Vector3d>& pts, const Frame& f, int k, 
   std::vector<Eigen::Vector2d> s;
   for (const auto& [key, two] : strips)
     if (std::isfinite(two.second.y())) s.push_back(two.second);
-  return side_line(s);
+  return level ? level_line(s) : side_line(s);
 }
 
 // The upper eave of side k: sweeping inward from the outer edge, the first place the top rises
@@ -123,13 +145,14 @@ Frame initial_frame(const TopSurface& top, const RoofRegion& region, Eigen::Vect
   return {Eigen::Vector2d(rr.center.x, rr.center.y), std::remainder(axis, kPi)};
 }
 
-// New frame from four side lines: rotation from their slopes, centre and half sizes from offsets.
-Frame apply_sides(const Frame& f, const Line (&L)[4], Eigen::Vector2d& half) {
+// New frame from four side lines: rotation from their slopes (unless `turn` is false), centre and
+// half sizes from offsets.
+Frame apply_sides(const Frame& f, const Line (&L)[4], Eigen::Vector2d& half, bool turn = true) {
   const double sign[4] = {-1, 1, -1, 1};  // d(axis) = sign · beta (see side_coords)
   double num = 0, den = 0;
   for (int k = 0; k < 4; ++k)
     if (L[k].ok) num += sign[k] * std::atan(L[k].beta) * double(L[k].n), den += double(L[k].n);
-  const double d_axis = den > 0 ? num / den : 0.0;
+  const double d_axis = den > 0 && turn ? num / den : 0.0;
   const double du = 0.5 * (L[2].offset - L[3].offset), dv = 0.5 * (L[1].offset - L[0].offset);
   half = Eigen::Vector2d(0.5 * (L[2].offset + L[3].offset), 0.5 * (L[0].offset + L[1].offset));
   const double co = std::cos(f.axis), si = std::sin(f.axis);
@@ -138,15 +161,18 @@ Frame apply_sides(const Frame& f, const Line (&L)[4], Eigen::Vector2d& half) {
 
 }  // namespace
 
-Footprint footprint(const TopSurface& top, const RoofRegion& region, double min_step) {
+Footprint footprint(const TopSurface& top, const RoofRegion& region, double min_step, const Footprint* axis_from) {
   Eigen::Vector2d half;
-  Frame f = initial_frame(top, region, half);
+  Frame f = axis_from ? Frame{axis_from->centre, axis_from->axis} : initial_frame(top, region, half);
+  if (axis_from) half = axis_from->outer_half;
   const auto& pts = region.top_points;
-  for (int round = 0; round < kRefineRounds; ++round) {
+  for (int round = 0; round < (axis_from ? 1 : kRefineRounds); ++round) {
     Line L[4];
-    for (int k = 0; k < 4; ++k) L[k] = outer_edge(pts, f, k, k < 2 ? half.x() : half.y());
+    for (int k = 0; k < 4; ++k) L[k] = outer_edge(pts, f, k, k < 2 ? half.x() : half.y(), axis_from != nullptr);
+    for (int k = 0; k < 4; ++k)
+      log_debug("footprint: side {} at {:.3f} m, turned {:.4f}, {} strips", k, L[k].offset, L[k].beta, L[k].n);
     if (!(L[0].ok && L[1].ok && L[2].ok && L[3].ok)) break;
-    f = apply_sides(f, L, half);
+    f = apply_sides(f, L, half, !axis_from);
   }
   Footprint fp;
   fp.outer_half = half;
@@ -154,7 +180,7 @@ Footprint footprint(const TopSurface& top, const RoofRegion& region, double min_
   Line outer[4], upper[4];
   bool all = true;
   for (int k = 0; k < 4; ++k) {
-    outer[k] = outer_edge(pts, f, k, k < 2 ? half.x() : half.y());
+    outer[k] = outer_edge(pts, f, k, k < 2 ? half.x() : half.y(), axis_from != nullptr);
     if (outer[k].ok)
       upper[k] = upper_edge(pts, f, k, k < 2 ? half.x() : half.y(), k < 2 ? half.y() : half.x(), outer[k], min_step);
     all = all && outer[k].ok && upper[k].ok && upper[k].offset < outer[k].offset - kMinEaveStepM;

@@ -16,6 +16,8 @@ struct Footprint {
   bool double_eave = false;                          // an upper eave step was found on all four sides
 };
 
-Footprint footprint(const TopSurface& top, const RoofRegion& region, double min_step_m);
+// The footprint of the region; with `axis_from`, its axis is kept (and its centre and outer half
+// sizes are the start): only the eave edges are measured.
+Footprint footprint(const TopSurface& top, const RoofRegion& region, double min_step_m, const Footprint* axis_from = nullptr);
 
 }  // namespace jishou

@@ -13,6 +13,7 @@
 #include <unsupported/Eigen/NonLinearOptimization>
 #include <unsupported/Eigen/NumericalDiff>
 
+#include "library/log.hpp"
 #include "roof/footprint.hpp"
 #include "roof/top_surface.hpp"
 
@@ -35,16 +36,36 @@ constexpr double kMaxUpturnM = 0.8;       // corner upturn: a few tenths of a me
 constexpr double kTruncateM = 0.15;
 constexpr int kRunGridSteps = 40;        // grid of the crease runs (end faces, gable foot)       // model selection: residuals count at most this much (m)
 
-enum class Param { eave_z, rise, concavity, upturn, end_run, gable_run, lower_eave_z, lower_slope, lower_curve };
+constexpr double kMaxYawRefine = 0.05;     // the slopes turn the footprint's frame by at most this (rad, ~3°)
+constexpr double kMaxShiftRefine = 0.5;    // and shift it by at most this (m)
+// A refined frame moving the roof's ends by less than this is kept as it was (its refit would
+// change the slopes by under a third of the surface-fit threshold) (m).
+constexpr double kFrameMovedM = 0.01;
 
-// One candidate: the form, the parameters it frees, and the model they write into.
+enum class Param { eave_z, rise, concavity, upturn, end_run, gable_run, lower_eave_z, lower_slope, lower_curve, yaw, shift_u, shift_v };
+
+// One candidate: the form, the parameters it frees, and the model they write into; `pose`
+// (yaw rad, shift u and v m) moves the sample into the model's frame: p ↦ R(−yaw)(p − shift).
 struct Candidate {
   RoofModel model;
   std::vector<Param> params;
+  Eigen::Vector3d pose = Eigen::Vector3d::Zero();
 };
 
-double get(const RoofModel& m, Param p) {
+// The candidate's roof height under a sample point (NaN off the roof).
+double height_at(const Candidate& c, const Eigen::Vector3d& p) {
+  if (c.pose.isZero()) return c.model.height(p.x(), p.y());
+  const double cs = std::cos(c.pose.x()), sn = std::sin(c.pose.x());
+  const double u = p.x() - c.pose.y(), v = p.y() - c.pose.z();
+  return c.model.height(cs * u + sn * v, -sn * u + cs * v);
+}
+
+double get(const Candidate& c, Param p) {
+  const RoofModel& m = c.model;
   switch (p) {
+    case Param::yaw: return c.pose.x();
+    case Param::shift_u: return c.pose.y();
+    case Param::shift_v: return c.pose.z();
     case Param::eave_z: return m.eave_z;
     case Param::rise: return m.rise;
     case Param::concavity: return m.concavity;
@@ -58,10 +79,14 @@ double get(const RoofModel& m, Param p) {
   return 0;
 }
 
-// Writes x into the model, clamped to the parameters' physical ranges.
-void put(RoofModel& m, Param p, double x) {
+// Writes x into the candidate, clamped to the parameters' physical ranges.
+void put(Candidate& c, Param p, double x) {
+  RoofModel& m = c.model;
   const double Y = m.half_depth, X = m.half_length;
   switch (p) {
+    case Param::yaw: c.pose.x() = std::clamp(x, -kMaxYawRefine, kMaxYawRefine); break;
+    case Param::shift_u: c.pose.y() = std::clamp(x, -kMaxShiftRefine, kMaxShiftRefine); break;
+    case Param::shift_v: c.pose.z() = std::clamp(x, -kMaxShiftRefine, kMaxShiftRefine); break;
     case Param::eave_z: m.eave_z = x; break;
     case Param::rise: m.rise = std::clamp(x, kMinRise, kMaxRise); break;
     case Param::concavity: m.concavity = std::clamp(x, kMinConcavity, kMaxConcavity); break;
@@ -86,11 +111,11 @@ struct SurfaceFunctor {
   int inputs() const { return int(cand->params.size()); }
   int values() const { return int(uvz->size()); }
   int operator()(const Eigen::VectorXd& x, Eigen::VectorXd& f) const {
-    RoofModel m = cand->model;
-    for (std::size_t k = 0; k < cand->params.size(); ++k) put(m, cand->params[k], x(Eigen::Index(k)));
+    Candidate c = *cand;
+    for (std::size_t k = 0; k < cand->params.size(); ++k) put(c, cand->params[k], x(Eigen::Index(k)));
     for (std::size_t i = 0; i < uvz->size(); ++i) {
       const Eigen::Vector3d& p = (*uvz)[i];
-      const double h = m.height(p.x(), p.y());
+      const double h = height_at(c, p);
       f(Eigen::Index(i)) = (*weight)[i] * (std::isfinite(h) ? p.z() - h : 0.0);
     }
     return 0;
@@ -109,7 +134,7 @@ void fit_surface(Candidate& c, const std::vector<Eigen::Vector3d>& uvz, double h
   // the slopes must not pull them (Huber keeps a linear pull).
   auto reweight = [&](bool cauchy) {
     for (std::size_t i = 0; i < uvz.size(); ++i) {
-      const double r = std::abs(uvz[i].z() - c.model.height(uvz[i].x(), uvz[i].y()));
+      const double r = std::abs(uvz[i].z() - height_at(c, uvz[i]));
       if (!std::isfinite(r)) w[i] = 0;
       else if (cauchy) w[i] = 1.0 / std::sqrt(1.0 + (r / (kCauchyScale * huber)) * (r / (kCauchyScale * huber)));
       else w[i] = r > huber ? std::sqrt(huber / r) : 1.0;
@@ -117,15 +142,15 @@ void fit_surface(Candidate& c, const std::vector<Eigen::Vector3d>& uvz, double h
   };
   reweight(false);
   Eigen::VectorXd x(Eigen::Index(c.params.size()));
-  for (std::size_t k = 0; k < c.params.size(); ++k) x(Eigen::Index(k)) = get(c.model, c.params[k]);
+  for (std::size_t k = 0; k < c.params.size(); ++k) x(Eigen::Index(k)) = get(c, c.params[k]);
   for (int round = 0; round < kIrlsRounds; ++round) {
     SurfaceFunctor fun{&uvz, &w, &c};
     Eigen::NumericalDiff<SurfaceFunctor> nd(fun);
     Eigen::LevenbergMarquardt<Eigen::NumericalDiff<SurfaceFunctor>, double> lm(nd);
     lm.parameters.maxfev = kMaxEvaluations;
     lm.minimize(x);
-    for (std::size_t k = 0; k < c.params.size(); ++k) put(c.model, c.params[k], x(Eigen::Index(k)));
-    for (std::size_t k = 0; k < c.params.size(); ++k) x(Eigen::Index(k)) = get(c.model, c.params[k]);
+    for (std::size_t k = 0; k < c.params.size(); ++k) put(c, c.params[k], x(Eigen::Index(k)));
+    for (std::size_t k = 0; k < c.params.size(); ++k) x(Eigen::Index(k)) = get(c, c.params[k]);
     reweight(true);
   }
 }
@@ -138,19 +163,19 @@ void refine_runs(Candidate& c, const std::vector<Eigen::Vector3d>& uvz, double h
     if (std::find(c.params.begin(), c.params.end(), p) == c.params.end()) continue;
     const double lo = p == Param::end_run ? 0.5 * Y : 0.1 * Y;
     const double hi = p == Param::end_run ? std::min(X, 1.6 * Y) : 0.95 * std::min(c.model.end_run, X);
-    double best = std::numeric_limits<double>::infinity(), best_x = get(c.model, p);
+    double best = std::numeric_limits<double>::infinity(), best_x = get(c, p);
     for (int k = 0; k <= kRunGridSteps; ++k) {
-      RoofModel m = c.model;
+      Candidate m = c;
       const double x = lo + (hi - lo) * k / kRunGridSteps;
       put(m, p, x);
       double cost = 0;
       for (const auto& q : uvz) {
-        const double h = m.height(q.x(), q.y());
+        const double h = height_at(m, q);
         cost += huber_cost(std::isfinite(h) ? std::clamp(q.z() - h, -kTruncateM, kTruncateM) : kTruncateM, huber);
       }
       if (cost < best) best = cost, best_x = x;
     }
-    put(c.model, p, best_x);
+    put(c, p, best_x);
   }
 }
 
@@ -293,6 +318,78 @@ void slope_rms(RoofFit& fit, const std::vector<Eigen::Vector3d>& uvz, const Roof
   fit.inlier_fraction = total ? double(in) / double(total) : 0.0;
 }
 
+// The model's frame and eave rectangles from the footprint (local plan coordinates of the top).
+RoofModel frame_model(const TopSurface& top, const Footprint& fp) {
+  RoofModel base;
+  base.origin = top.origin + Eigen::Vector3d(fp.centre.x(), fp.centre.y(), 0);
+  base.axis = fp.axis;
+  base.half_length = fp.upper_half.x();
+  base.half_depth = fp.upper_half.y();
+  base.lower_half_length = fp.outer_half.x();
+  base.lower_half_depth = fp.outer_half.y();
+  return base;
+}
+
+// Top points of the region in the model's frame, inside its outer eave rectangle.
+std::vector<Eigen::Vector3d> frame_points(const RoofModel& base, const TopSurface& top, const RoofRegion& region) {
+  std::vector<Eigen::Vector3d> uvz;
+  const double X = std::max(base.half_length, base.lower_half_length), Y = std::max(base.half_depth, base.lower_half_depth);
+  for (const auto& p : region.top_points) {
+    const Eigen::Vector3d f = base.to_frame(top.origin + p);
+    if (std::abs(f.x()) <= X && std::abs(f.y()) <= Y) uvz.push_back(f);
+  }
+  return uvz;
+}
+
+// Every k-th point, k the smallest that leaves at most `most`.
+std::vector<Eigen::Vector3d> thinned(const std::vector<Eigen::Vector3d>& uvz, std::size_t most) {
+  const std::size_t stride = std::max<std::size_t>(1, (uvz.size() + most - 1) / std::max<std::size_t>(most, 1));
+  std::vector<Eigen::Vector3d> out;
+  for (std::size_t i = 0; i < uvz.size(); i += stride) out.push_back(uvz[i]);
+  return out;
+}
+
+struct Fitted {
+  std::vector<Candidate> cands;
+  std::vector<std::pair<Score, std::size_t>> scored;  // best criterion first (ties: candidate order)
+};
+
+// Every candidate form fitted to the sample: surface, then the slopes alone with the creases
+// placed; scored for model selection.
+Fitted fit_candidates(const RoofModel& base, bool double_possible, const std::vector<Eigen::Vector3d>& sample,
+                      const RoofFitSettings& st) {
+  Fitted out{candidates_for(base, double_possible), {}};
+  std::vector<Score> scores(out.cands.size());
+  // The candidates are independent: fitted in parallel, each written to its own slot.
+  tbb::parallel_for(std::size_t(0), out.cands.size(), [&](std::size_t i) {
+    Candidate& c = out.cands[i];
+    initial_heights(c.model, sample);
+    fit_surface(c, sample, st.huber_m);
+    // The slopes alone: the ridge solids and what stands on them are not the surface.
+    c.model.upturn = 0;  // the corner beasts lift it in the first pass
+    refine_runs(c, slope_points(c.model, sample, st.ridge_clear_m), st.huber_m);
+    fit_surface(c, slope_points(c.model, sample, st.ridge_clear_m), st.huber_m);
+    scores[i] = score(c.model, sample, c.params.size(), st);
+  });
+  for (std::size_t i = 0; i < out.cands.size(); ++i) out.scored.push_back({scores[i], i});
+  std::sort(out.scored.begin(), out.scored.end(), [](const auto& a, const auto& b) {
+    return a.first.criterion != b.first.criterion ? a.first.criterion < b.first.criterion : a.second < b.second;
+  });
+  return out;
+}
+
+// The frame's yaw and plan shift (and the shape with them) fitted to the slopes of `best`:
+// the pose that moves the sample into the frame the roof stands in. A gable roof's ends do not
+// fix it along its length: no shift along u there.
+Eigen::Vector3d refine_frame(const Candidate& best, const std::vector<Eigen::Vector3d>& sample, const RoofFitSettings& st) {
+  Candidate c = best;
+  c.params.push_back(Param::yaw);
+  c.params.push_back(Param::shift_v);
+  if (c.model.form != RoofForm::gable) c.params.push_back(Param::shift_u);
+  fit_surface(c, slope_points(c.model, sample, st.ridge_clear_m), st.huber_m);
+  return c.pose;
+}
+
 }  // namespace
 
 RoofFit fit_roof(const Cloud& cloud, const RoofFitSettings& st) {
@@ -304,44 +401,39 @@ RoofFit fit_roof(const Cloud& cloud, const RoofFitSettings& st) {
     fit.reason = "no roof found: " + region.reason;
     return fit;
   }
-  const Footprint fp = footprint(top, region, st.min_step_m);
-  RoofModel base;
-  base.origin = top.origin + Eigen::Vector3d(fp.centre.x(), fp.centre.y(), 0);
-  base.axis = fp.axis;
-  base.half_length = fp.upper_half.x();
-  base.half_depth = fp.upper_half.y();
-  base.lower_half_length = fp.outer_half.x();
-  base.lower_half_depth = fp.outer_half.y();
-  // Top points in the frame, inside the outer eave rectangle; every k-th for the fit.
-  std::vector<Eigen::Vector3d> uvz, sample;
-  for (const auto& p : region.top_points) {
-    const Eigen::Vector3d f = base.to_frame(top.origin + p);
-    if (std::abs(f.x()) <= fp.outer_half.x() && std::abs(f.y()) <= fp.outer_half.y()) uvz.push_back(f);
+  Footprint fp = footprint(top, region, st.min_step_m);
+  RoofModel base = frame_model(top, fp);
+  std::vector<Eigen::Vector3d> uvz = frame_points(base, top, region), sample = thinned(uvz, st.max_fit_points);
+  Fitted fitted = fit_candidates(base, fp.double_eave, sample, st);
+  // The axis the slopes say (the footprint's edges leave it a few tenths of a degree off; a
+  // gable roof's slopes fix it ten times better), the eave edges measured again across it, then
+  // every candidate again in that frame.
+  const Eigen::Vector3d pose = refine_frame(fitted.cands[fitted.scored.front().second], sample, st);
+  log_debug("roof frame from the slopes: turned {:.3f}°, shifted {:.3f} m along, {:.3f} m across", pose.x() * 180 / M_PI,
+            pose.y(), pose.z());
+  if (std::abs(pose.x()) * std::max(base.lower_half_length, base.half_length) > kFrameMovedM ||
+      pose.tail<2>().norm() > kFrameMovedM) {
+    Footprint turned = fp;
+    turned.centre = (base.to_survey(Eigen::Vector3d(pose.y(), pose.z(), 0)) - top.origin).head<2>();
+    turned.axis = base.axis + pose.x();
+    fp = footprint(top, region, st.min_step_m, &turned);
+    // The slopes fix the centre across the ridge (and along it but on a gable roof, whose ends
+    // are only edges) better than one pulled eave edge does: the edges give the half sizes.
+    const Eigen::Vector2d along(std::cos(turned.axis), std::sin(turned.axis));
+    const Eigen::Vector2d moved = fp.centre - turned.centre;
+    const bool gable = fitted.cands[fitted.scored.front().second].model.form == RoofForm::gable;
+    fp.centre = turned.centre + (gable ? Eigen::Vector2d(moved.dot(along) * along) : Eigen::Vector2d::Zero());
+    base = frame_model(top, fp);
+    uvz = frame_points(base, top, region);
+    sample = thinned(uvz, st.max_fit_points);
+    fitted = fit_candidates(base, fp.double_eave, sample, st);
   }
+  const std::vector<Candidate>& cands = fitted.cands;
+  const auto& scored = fitted.scored;
   fit.top_points = uvz.size();
-  const std::size_t stride = std::max<std::size_t>(1, (uvz.size() + st.max_fit_points - 1) / std::max<std::size_t>(st.max_fit_points, 1));
-  for (std::size_t i = 0; i < uvz.size(); i += stride) sample.push_back(uvz[i]);
-  std::vector<Candidate> cands = candidates_for(base, fp.double_eave);
-  std::vector<std::pair<Score, std::size_t>> scored;
-  std::vector<Score> scores(cands.size());
-  // The candidates are independent: fitted in parallel, each written to its own slot.
-  tbb::parallel_for(std::size_t(0), cands.size(), [&](std::size_t i) {
-    initial_heights(cands[i].model, sample);
-    fit_surface(cands[i], sample, st.huber_m);
-    // The slopes alone: the ridge solids and what stands on them are not the surface.
-    cands[i].model.upturn = 0;  // the corner beasts lift it in the first pass
-    const std::vector<Eigen::Vector3d> slopes = slope_points(cands[i].model, sample, st.ridge_clear_m);
-    refine_runs(cands[i], slopes, st.huber_m);
-    fit_surface(cands[i], slope_points(cands[i].model, sample, st.ridge_clear_m), st.huber_m);
-    scores[i] = score(cands[i].model, sample, cands[i].params.size(), st);
-  });
-  for (std::size_t i = 0; i < cands.size(); ++i) scored.push_back({scores[i], i});
-  std::sort(scored.begin(), scored.end(), [](const auto& a, const auto& b) {
-    return a.first.criterion != b.first.criterion ? a.first.criterion < b.first.criterion : a.second < b.second;
-  });
-  for (const auto& [s, i] : scored) {
+  for (const auto& [sc, i] : scored) {
     const bool seen = std::any_of(fit.types.begin(), fit.types.end(), [&](const RoofTypeFit& t) { return t.roof_type == cands[i].model.roof_type; });
-    if (!seen) fit.types.push_back({cands[i].model.roof_type, s.criterion, s.rms, int(cands[i].params.size())});
+    if (!seen) fit.types.push_back({cands[i].model.roof_type, sc.criterion, sc.rms, int(cands[i].params.size())});
   }
   std::size_t chosen = scored.front().second;
   if (!st.roof_type.empty()) {

@@ -16,6 +16,14 @@ namespace jishou {
 namespace {
 constexpr double kRoughTop = 0.1;          // a top this far off its 3×3 neighbourhood's plane is rough (m)
 constexpr double kVegetationWidth = 1.0;   // rough blobs wider than this are crowns, not ridges or beasts (m)
+// A crown that a survey sees into: a cell whose points below its top layer, more than
+// kAboveGround over the ground, fill at least kMinFilledSlices of its kSlice-thick height slices
+// is see-through. A wall, a column or a window reveal fills them too but is thin; the band under
+// an eave (its underside and the floor: two layers) does not fill them; so see-through blobs wider
+// than kSeeThroughWidth are crowns.
+constexpr double kSlice = 0.25, kAboveGround = 0.5;  // m
+constexpr int kMinFilledSlices = 6;
+constexpr double kSeeThroughWidth = 2.0;   // m
 
 // How far each cell's top lies off the least-squares plane of its 3×3 neighbourhood's tops (NaN
 // where fewer than 5 of them are set).
@@ -44,6 +52,33 @@ std::vector<float> top_roughness(const TopSurface& t) {
   return out;
 }
 
+// Per cell: whether its points under the top layer fill kMinFilledSlices height slices.
+std::vector<std::uint8_t> see_through(const TopSurface& t) {
+  std::vector<std::vector<std::uint32_t>> slices(t.top.size());
+  for (std::size_t i = 0; i < t.points.size(); ++i) {
+    const Eigen::Vector3d& p = t.points[i];
+    if (t.in_top[i] || p.z() < t.ground_z + kAboveGround) continue;
+    auto& v = slices[std::size_t(t.cell_of(p))];
+    const auto k = std::uint32_t(std::floor((p.z() - t.ground_z) / kSlice));
+    if (std::find(v.begin(), v.end(), k) == v.end()) v.push_back(k);
+  }
+  std::vector<std::uint8_t> out(t.top.size(), 0);
+  for (std::size_t c = 0; c < out.size(); ++c) out[c] = slices[c].size() >= std::size_t(kMinFilledSlices) ? 1 : 0;
+  return out;
+}
+
+// The blobs of a cell mask wider than `width` (m): what survives an erosion to half that width,
+// grown back by one cell more than it shrank.
+cv::Mat wide_blobs(const cv::Mat& mask, double width, double cell) {
+  const int r = std::max(1, int(std::ceil(0.5 * width / cell)));
+  const cv::Mat shrink = cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(2 * r + 1, 2 * r + 1));
+  const cv::Mat grow = cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(2 * r + 3, 2 * r + 3));
+  cv::Mat core, blobs;
+  cv::erode(mask, core, shrink);
+  cv::dilate(core, blobs, grow);
+  return blobs;
+}
+
 }  // namespace
 
 std::vector<std::uint8_t> vegetation_cells(const TopSurface& t) {
@@ -53,15 +88,15 @@ std::vector<std::uint8_t> vegetation_cells(const TopSurface& t) {
   cv::Mat mask(t.ny, t.nx, CV_8U, cv::Scalar(0));
   for (int c = 0; c < int(rough.size()); ++c)
     if (std::isfinite(rough[std::size_t(c)]) && rough[std::size_t(c)] > kRoughTop) mask.at<std::uint8_t>(c / t.nx, c % t.nx) = 255;
-  // A blob of rough tops survives an erosion of half the vegetation width (a ridge, its beasts or
-  // a wen shou do not); grown back, it is the crown.
-  const int r = std::max(1, int(std::ceil(0.5 * kVegetationWidth / t.cell)));
-  const cv::Mat shrink = cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(2 * r + 1, 2 * r + 1));
-  const cv::Mat grow = cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(2 * r + 3, 2 * r + 3));
-  cv::Mat core, crown;
-  cv::erode(mask, core, shrink);
-  cv::dilate(core, crown, grow);
-  for (int c = 0; c < int(veg.size()); ++c) veg[std::size_t(c)] = crown.at<std::uint8_t>(c / t.nx, c % t.nx) ? 1 : 0;
+  // A blob of rough tops wider than the vegetation width is a crown (a ridge, its beasts or a wen
+  // shou are narrower); so is a wide see-through blob.
+  const std::vector<std::uint8_t> open = see_through(t);
+  cv::Mat open_mask(t.ny, t.nx, CV_8U, cv::Scalar(0));
+  for (int c = 0; c < int(open.size()); ++c)
+    if (open[std::size_t(c)]) open_mask.at<std::uint8_t>(c / t.nx, c % t.nx) = 255;
+  const cv::Mat crown = wide_blobs(mask, kVegetationWidth, t.cell), seen_into = wide_blobs(open_mask, kSeeThroughWidth, t.cell);
+  for (int c = 0; c < int(veg.size()); ++c)
+    veg[std::size_t(c)] = crown.at<std::uint8_t>(c / t.nx, c % t.nx) || seen_into.at<std::uint8_t>(c / t.nx, c % t.nx) ? 1 : 0;
   return veg;
 }
 

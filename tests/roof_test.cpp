@@ -106,6 +106,23 @@ TEST(RoofFit, RecoversEveryFormWithNoiseAndOcclusion) {
     }
 }
 
+// Something standing out of one eave along a part of it (a crown's rim, an awning) tilts that
+// side's edge line; the slopes fix the axis: a gable roof's height changes by its pitch for every
+// centimetre across, so the fitted axis is within a few hundredths of a degree of the truth
+// (at 0.01° the roof's ends move 1.4 mm across, under the noise), and its eaves stay where they are.
+TEST(RoofFit, SlopesFixTheAxisWhenAnEaveEdgeIsPulled) {
+  const RoofModel t = truth_model(RoofForm::gable, false);
+  Cloud c = roof_cloud(t, 6);
+  for (double u = 1.0; u <= 6.0; u += 0.05)
+    for (double w = 0.05; w <= 0.6 * (u - 1.0) / 5.0 + 0.05; w += 0.05)  // a wedge growing out of the −v eave
+      c.points.push_back((t.to_survey(Vector3d(u, -t.half_depth - w, t.eave_z - 0.05)) - c.origin).cast<float>());
+  const RoofFit f = fit_roof(c);
+  ASSERT_EQ(f.status, RoofFitStatus::found) << f.reason;
+  EXPECT_NEAR(std::remainder(f.model.axis - t.axis, 3.14159265358979 / 2), 0.0, 0.0005);  // 0.03°
+  EXPECT_NEAR(f.model.half_depth, t.half_depth, 2 * kSpacing);
+  EXPECT_LT(f.rms_m, 2 * kNoise);
+}
+
 TEST(RoofFit, GivenTypeIsUsedAndAContradictionSaid) {
   const RoofModel t = truth_model(RoofForm::hip, false);
   RoofFitSettings st;
@@ -136,6 +153,8 @@ TEST(RoofFit, NoRoofInAGroundPlaneOrAPole) {
 struct RowCase {
   std::vector<int> slots;
   bool extra_low_bump = false;
+  double solid_offset = 0;  // the solids (and what stands on them) this far beside the fitted ridge line (m)
+  bool side_faces = false;  // the solids' vertical sides scanned densely (a ground station's view)
 };
 
 Cloud hip_with_row(const RoofModel& m, const RowCase& rc) {
@@ -147,7 +166,11 @@ Cloud hip_with_row(const RoofModel& m, const RowCase& rc) {
       const Vector3d p = r.at(s, &d);
       const Vector3d side = Vector3d(-d.y(), d.x(), 0).normalized();
       for (double l = -0.15; l <= 0.15; l += 0.03)
-        c.points.push_back((m.to_survey(p + l * side + Vector3d(0, 0, 0.35)) - c.origin).cast<float>());
+        c.points.push_back((m.to_survey(p + (rc.solid_offset + l) * side + Vector3d(0, 0, 0.35)) - c.origin).cast<float>());
+      if (rc.side_faces)
+        for (double z = 0; z < 0.35; z += 0.01)
+          for (double l : {-0.15, 0.15})
+            c.points.push_back((m.to_survey(p + (rc.solid_offset + l) * side + Vector3d(0, 0, z)) - c.origin).cast<float>());
     }
   }
   const RidgeLine* hip = nullptr;
@@ -158,7 +181,8 @@ Cloud hip_with_row(const RoofModel& m, const RowCase& rc) {
       for (double z = 0; z <= height; z += 0.015) {
         Vector3d d;
         const Vector3d p = hip->at(s + a, &d);
-        c.points.push_back((m.to_survey(p + Vector3d(0, 0, 0.35 + z)) - c.origin).cast<float>());
+        const Vector3d side = Vector3d(-d.y(), d.x(), 0).normalized();
+        c.points.push_back((m.to_survey(p + rc.solid_offset * side + Vector3d(0, 0, 0.35 + z)) - c.origin).cast<float>());
       }
   };
   const double pitch = 0.42;
@@ -214,6 +238,72 @@ TEST(TopSurface, CrownsAreVegetationRidgesAndSlopesAreNot) {
   EXPECT_GE(crown_marked, int(0.8 * crown));
   EXPECT_EQ(other_marked, 0);
   EXPECT_EQ(ridge_marked, 0);
+}
+
+// The ridge solid need not stand on the fitted slopes' junction (a gable ridge sits on the verge,
+// a fit misses an edge by a decimetre or two) and its sides may be scanned more densely than its
+// top: the crest is still the solid's top, so the row is three beasts and a chui shou, each as
+// small as it is (0.16 m along the ridge, the chui shou 0.3 m, on a solid 0.3 m wide).
+TEST(ComponentFinder, CrestIsTheSolidsTopBesideTheLineAndOverDenseSides) {
+  const RoofModel m = truth_model(RoofForm::hip, false);
+  for (double offset : {0.0, 0.2, -0.25}) {
+    SCOPED_TRACE(offset);
+    RowCase rc{{0, 1, 2}, false, offset, true};
+    const ComponentSearch s = find_components(hip_with_row(m, rc), m);
+    const RidgeRow& r = row_of(s, RidgeKind::hip, 3);
+    ASSERT_GE(r.ridge, 0);
+    EXPECT_EQ(r.grade, 2);
+    EXPECT_NEAR(r.crest_height_m, 0.35, 0.02);
+    std::vector<std::string> labels;
+    for (const auto& c : s.components)
+      if (c.ridge == r.ridge) {
+        labels.push_back(c.label);
+        // Its survey box (axis-aligned, so grown by the hall's heading): under a metre across,
+        // where the solid taken for a component would make it the hip's length.
+        EXPECT_LT((c.hi - c.lo).head<2>().norm(), 1.0) << c.label;
+        EXPECT_LT(c.height_m, 0.6) << c.label;
+      }
+    EXPECT_EQ(labels, (std::vector<std::string>{"chuishou", "xianren", "long", "feng"}));
+  }
+}
+
+// A crown a laser sees into (points all through its volume, its top a smooth dome: no roughness
+// to go by) is vegetation; so is none of a wall under the eave (points all the way down, but one
+// cell thin) and the band under an eave (its underside and the floor: two layers, 1.5 m wide).
+TEST(TopSurface, ACrownSeenIntoIsVegetationAWallAndAnEaveBandAreNot) {
+  jishou::Cloud c;
+  jishou::CounterRng rng(9, 2);
+  for (double x = -5.975; x < 6; x += 0.05)  // a roof slab at 6 m, its eave along x = 6
+    for (double y = -4.975; y < 5; y += 0.05) c.points.emplace_back(float(x), float(y), 6.0f);
+  for (double x = 4.5; x < 6; x += 0.05)      // under the eave: its underside and a floor at 1 m
+    for (double y = -4.975; y < 5; y += 0.05) {
+      c.points.emplace_back(float(x), float(y), 5.7f);
+      c.points.emplace_back(float(x), float(y), 1.0f);
+    }
+  for (double z = 0; z < 5.7; z += 0.05)       // the wall under the slab, one cell thin
+    for (double y = -4.975; y < 5; y += 0.05) c.points.emplace_back(4.5f, float(y), float(z));
+  for (int i = 0; i < 60000; ++i) {            // the crown: 3 m radius, 4 to 10 m, beside the roof
+    const Vector3d p = Vector3d(rng.uniform() * 2 - 1, rng.uniform() * 2 - 1, rng.uniform() * 2 - 1);
+    if (p.norm() <= 1) c.points.emplace_back(float(-3 + 3 * p.x()), float(8 + 3 * p.y()), float(7 + 3 * p.z()));
+  }
+  for (double x = -6; x <= 6; x += 0.1) c.points.emplace_back(float(x), 12.0f, 0.0f);  // ground
+  const jishou::TopSurface t = jishou::top_surface(c, 0.25, 0.3);
+  const std::vector<std::uint8_t> veg = jishou::vegetation_cells(t);
+  int crown = 0, crown_marked = 0, roof_marked = 0;
+  for (int j = 0; j < t.ny; ++j)
+    for (int i = 0; i < t.nx; ++i) {
+      // Cell centres in the cloud's coordinates (the grid is local to the cloud's centre).
+      const double x = t.origin.x() + t.x0 + (i + 0.5) * t.cell, y = t.origin.y() + t.y0 + (j + 0.5) * t.cell;
+      const bool marked = veg[std::size_t(j * t.nx + i)] != 0;
+      const double r = std::hypot(x + 3, y - 8);
+      if (r < 2.0) ++crown, crown_marked += marked;
+      // The slab away from the crown (its rim may take the cells within the window beyond 3 m).
+      if (r > 4.0 && std::abs(x) < 6 && std::abs(y) < 5) roof_marked += marked;
+    }
+  EXPECT_GT(crown, 150);
+  EXPECT_GE(crown_marked, int(0.8 * crown));
+  EXPECT_EQ(roof_marked, 0);
+
 }
 
 TEST(ComponentFinder, RowWithAMissingBeastKeepsItsSlot) {

@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <functional>
 #include <limits>
 #include <map>
 #include <set>
@@ -40,6 +41,7 @@ constexpr std::size_t kStrayNeighbours = 2;  // … is a stray return (edges, mi
 constexpr double kBaseConfidence = 0.55;  // a filled slot is confident (≥ the rule's 0.5: its variants compete)
 constexpr double kClarityGain = 0.4;
 constexpr double kMainCrestShare = 0.3;  // main ridge crest: from the middle, this share in from each end
+constexpr double kBumpTopShare = 0.1;    // a bump's height: its point this share of its points from the top
 constexpr double kChuiClearRatio = 0.6;  // an innermost bump lower than this share of the row is no chui shou
 
 struct FramePoint {
@@ -200,15 +202,22 @@ std::vector<Bump> bumps_over(std::vector<CorridorPoint> cp, const Crest& crest, 
     if (c.h > crest.at(c.s) + st.above_crest_m) above.push_back(c);
   std::sort(above.begin(), above.end(), [](const auto& x, const auto& y) { return x.s != y.s ? x.s < y.s : x.fp < y.fp; });
   std::vector<Bump> out;
+  std::vector<double> heights;  // of the current bump's points over the crest
+  // Its height: the point kBumpTopShare down from its highest (a stray return or mixed pixel
+  // over a small beast must not make it twice as tall as its neighbours).
   auto flush = [&](Bump& b) {
+    const auto k = std::min(heights.size() - 1, std::size_t(kBumpTopShare * double(heights.size())));
+    std::nth_element(heights.begin(), heights.begin() + std::ptrdiff_t(k), heights.end(), std::greater<>());
+    b.height = heights[k];
     if (b.fps.size() >= st.min_points && b.height >= st.min_height_m) out.push_back(std::move(b));
+    heights.clear();
   };
   Bump cur{0, 0, 0, {}};
   for (const auto& c : above) {
     if (!cur.fps.empty() && c.s - cur.s_hi > st.gap_m) flush(cur), cur = Bump{0, 0, 0, {}};
     if (cur.fps.empty()) cur.s_lo = c.s;
     cur.s_hi = c.s;
-    cur.height = std::max(cur.height, c.h - crest.at(c.s));
+    heights.push_back(c.h - crest.at(c.s));
     cur.fps.push_back(c.fp);
   }
   if (!cur.fps.empty()) flush(cur);

@@ -155,6 +155,7 @@ struct RowCase {
   bool extra_low_bump = false;
   double solid_offset = 0;  // the solids (and what stands on them) this far beside the fitted ridge line (m)
   bool side_faces = false;  // the solids' vertical sides scanned densely (a ground station's view)
+  int stray_over = -1;      // a single stray return 0.4 m over this slot's beast (a mixed pixel)
 };
 
 Cloud hip_with_row(const RoofModel& m, const RowCase& rc) {
@@ -187,6 +188,12 @@ Cloud hip_with_row(const RoofModel& m, const RowCase& rc) {
   };
   const double pitch = 0.42;
   for (int k : rc.slots) bump(0.55 + pitch * k, 0.16, 0.3);
+  if (rc.stray_over >= 0) {
+    Vector3d d;
+    const Vector3d p = hip->at(0.55 + pitch * rc.stray_over, &d);
+    const Vector3d side = Vector3d(-d.y(), d.x(), 0).normalized();
+    c.points.push_back((m.to_survey(p + rc.solid_offset * side + Vector3d(0, 0, 0.35 + 0.3 + 0.4)) - c.origin).cast<float>());
+  }
   const int last = rc.slots.empty() ? 0 : rc.slots.back();
   bump(0.55 + pitch * (last + 1) + 0.15, 0.3, 0.55);           // the chui shou
   if (rc.extra_low_bump) bump(0.55 + pitch * (last + 1) + 0.8, 0.1, 0.12);  // behind it, low
@@ -304,6 +311,26 @@ TEST(TopSurface, ACrownSeenIntoIsVegetationAWallAndAnEaveBandAreNot) {
   EXPECT_GE(crown_marked, int(0.8 * crown));
   EXPECT_EQ(roof_marked, 0);
 
+}
+
+// A bump's height is its top but for a few points: one stray return 0.4 m over the dragon of a
+// grade-1 row must not make the immortal beside it look like a low extra bump (half its height).
+TEST(ComponentFinder, AStrayReturnDoesNotMakeABeastTallerThanItsRow) {
+  const RoofModel m = truth_model(RoofForm::hip, false);
+  RowCase rc{{0, 1}, false, 0.0, false, 1};
+  const ComponentSearch s = find_components(hip_with_row(m, rc), m);
+  const RidgeRow& r = row_of(s, RidgeKind::hip, 3);
+  ASSERT_GE(r.ridge, 0);
+  EXPECT_EQ(r.grade, 1);
+  std::vector<std::string> labels;
+  for (const auto& c : s.components)
+    if (c.ridge == r.ridge) {
+      labels.push_back(c.label);
+      if (c.label == "long") {
+        EXPECT_LT(c.height_m, 0.35);  // 0.3 m tall; the stray would say 0.7
+      }
+    }
+  EXPECT_EQ(labels, (std::vector<std::string>{"chuishou", "xianren", "long"}));
 }
 
 TEST(ComponentFinder, RowWithAMissingBeastKeepsItsSlot) {

@@ -52,6 +52,11 @@ struct FramePoint {
 struct RidgeGeom {
   std::vector<Eigen::Vector3d> pts;  // polyline (frame), extended at the ends when `reach`
   std::vector<double> s;             // arc length at each vertex (start of the original at 0)
+  Eigen::Vector2d lo = Eigen::Vector2d::Zero(), hi = Eigen::Vector2d::Zero();  // plan box of the polyline
+  // Plan distance from p to the box: no point of the polyline is nearer.
+  double box_distance(const Eigen::Vector3d& p) const {
+    return (p.head<2>() - p.head<2>().cwiseMax(lo).cwiseMin(hi)).norm();
+  }
 };
 
 RidgeGeom ridge_geom(const RidgeLine& r, double reach) {
@@ -63,6 +68,8 @@ RidgeGeom ridge_geom(const RidgeLine& r, double reach) {
     g.pts.push_back(g.pts.back() + reach * d1);
   }
   double acc = reach > 0 ? -reach : 0.0;
+  g.lo = g.hi = g.pts.front().head<2>();
+  for (const auto& q : g.pts) g.lo = g.lo.cwiseMin(q.head<2>()), g.hi = g.hi.cwiseMax(q.head<2>());
   for (std::size_t i = 0; i < g.pts.size(); ++i) {
     if (i) acc += (g.pts[i] - g.pts[i - 1]).norm();
     g.s.push_back(acc);
@@ -382,6 +389,9 @@ void search_ridges(Finder& F) {
     int best = -1;
     Proj bp;
     for (std::size_t ri = 0; ri < geoms.size(); ++ri) {
+      // A ridge whose box lies beyond the corridor cannot take the point: the nearest ridge
+      // found among the others is the nearest of all whenever the point is in a corridor.
+      if (geoms[ri].box_distance(F.pts[k].f) >= F.st.corridor_m) continue;
       const Proj p = project(geoms[ri], F.pts[k].f);
       if (p.d < bp.d) bp = p, best = int(ri);
     }

@@ -520,7 +520,9 @@ void search_eaves(Finder& F) {
       const double t = d.dot(along), w = d.dot(out);
       if (F.claimed[k] || w < -kTileEndInsideM || w > F.st.eave_reach_m || t < F.st.corner_clear_m || t > len - F.st.corner_clear_m) continue;
       if (f.z() > e.a.z() + kTileEndRiseM || f.z() < e.a.z() - kTileEndDropMaxM || !off_roof(F, f)) continue;
-      near.push_back({t, w, k, w >= kTileEndOutM && f.z() < e.a.z() - F.st.tile_end_drop_m});
+      // Its hanging part: out of the eave line and under it, or (seen from above, its face
+      // hidden) reaching past the eave further than the eave's own edge does.
+      near.push_back({t, w, k, (w >= kTileEndOutM && f.z() < e.a.z() - F.st.tile_end_drop_m) || w >= F.st.tile_end_reach_m});
     }
     std::sort(near.begin(), near.end(), [](const Near& x, const Near& y) { return x.t != y.t ? x.t < y.t : x.k < y.k; });
     int found = 0;

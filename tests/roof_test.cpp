@@ -333,6 +333,29 @@ TEST(ComponentFinder, AStrayReturnDoesNotMakeABeastTallerThanItsRow) {
   EXPECT_EQ(labels, (std::vector<std::string>{"chuishou", "xianren", "long"}));
 }
 
+// A tile end seen only from above (its top at the eave's height, its hanging face hidden) is
+// found by how far it reaches past the eave line (0.22 m); the eave's own lip (0.05 m past the
+// line along the whole side) is no tile end.
+TEST(ComponentFinder, ATileEndSeenFromAboveIsFoundTheEavesLipIsNot) {
+  const RoofModel m = truth_model(RoofForm::hip, false);
+  Cloud c = roof_cloud(m, 8);
+  const auto eave_at = [&](double u) { return m.height(u, -m.half_depth + 1e-9); };
+  for (double u = -m.half_length + 0.5; u <= m.half_length - 0.5; u += 0.03)
+    for (double w = 0.01; w <= 0.05; w += 0.02)  // the lip, dropping with the slope
+      c.points.push_back((m.to_survey(Vector3d(u, -m.half_depth - w, eave_at(u) - 0.4 * w)) - c.origin).cast<float>());
+  const double u0 = 1.3;
+  for (double u = u0 - 0.1; u <= u0 + 0.1; u += 0.03)  // the tile end's top: 0.2 m wide, 0.22 m out
+    for (double w = 0.0; w <= 0.22; w += 0.03)
+      c.points.push_back((m.to_survey(Vector3d(u, -m.half_depth - w, eave_at(u) + 0.01)) - c.origin).cast<float>());
+  const ComponentSearch s = find_components(c, m);
+  std::vector<Vector3d> ends;
+  for (const auto& f : s.components)
+    if (f.label == "goutou") ends.push_back(m.to_frame(0.5 * (f.lo + f.hi)));
+  ASSERT_EQ(ends.size(), 1u);
+  EXPECT_NEAR(ends[0].x(), u0, 0.1);                      // within its half width
+  EXPECT_NEAR(ends[0].y(), -m.half_depth - 0.11, 0.12);  // out of the −v eave
+}
+
 TEST(ComponentFinder, RowWithAMissingBeastKeepsItsSlot) {
   const RoofModel m = truth_model(RoofForm::hip, false);
   const ComponentSearch s = find_components(hip_with_row(m, {{0, 1, 3}, false}), m);

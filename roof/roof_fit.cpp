@@ -5,6 +5,7 @@
 #include <array>
 #include <cmath>
 #include <limits>
+#include <map>
 #include <numeric>
 
 #include <tbb/parallel_for.h>
@@ -41,6 +42,11 @@ constexpr double kMaxShiftRefine = 0.5;    // and shift it by at most this (m)
 // A refined frame moving the roof's ends by less than this is kept as it was (its refit would
 // change the slopes by under a third of the surface-fit threshold) (m).
 constexpr double kFrameMovedM = 0.01;
+
+// Gable walls (SO or SF): see gable_subtype.
+constexpr double kWallSearchM = 2.0, kWallOutsideM = 0.2, kWallMiddleShare = 0.6, kUnderRoofM = 0.6;
+constexpr std::size_t kMinWallPoints = 20;
+constexpr double kWallBinM = 0.05;      // bins of the wall points' distance from the middle (m)
 
 enum class Param { eave_z, rise, concavity, upturn, end_run, gable_run, lower_eave_z, lower_slope, lower_curve, yaw, shift_u, shift_v };
 
@@ -248,21 +254,30 @@ std::vector<Candidate> candidates_for(const RoofModel& base, bool double_possibl
 }
 
 // SO (roof overhangs its gable walls) or SF: where the gable walls stand under the roof ends.
+// Wall points: within kWallSearchM inside (kWallOutsideM outside) the roof's end, over its middle
+// kWallMiddleShare, above the eave and at least kUnderRoofM under the roof: an SO roof's
+// bargeboards hang at its verge that deep and are no wall.
 std::string gable_subtype(const RoofModel& m, const std::vector<Eigen::Vector3d>& all_uvz, const RoofFitSettings& st,
                           std::string& note) {
   std::vector<double> wall;
   for (const auto& p : all_uvz) {
     const double a = std::abs(p.x());
-    if (a < m.half_length - 2.0 || a > m.half_length + 0.2 || std::abs(p.y()) > 0.6 * m.half_depth) continue;
+    if (a < m.half_length - kWallSearchM || a > m.half_length + kWallOutsideM || std::abs(p.y()) > kWallMiddleShare * m.half_depth)
+      continue;
     const double h = m.height(std::min(a, m.half_length - 1e-6), p.y());
-    if (p.z() > m.eave_z && p.z() < h - 0.3) wall.push_back(a);
+    if (p.z() > m.eave_z && p.z() < h - kUnderRoofM) wall.push_back(a);
   }
-  if (wall.size() < 20) {
+  if (wall.size() < kMinWallPoints) {
     note = "gable walls not seen: SO assumed (SO, SF and SG differ there)";
     return "SO";
   }
   std::sort(wall.begin(), wall.end());
-  const double xw = wall[std::size_t(0.95 * double(wall.size() - 1))];
+  // The wall's face: the densest kWallBinM bin of the points' distance from the middle (a wall
+  // is a plane; bargeboards, clutter and stray returns spread).
+  std::map<int, std::size_t> bins;
+  for (double a : wall) ++bins[int(std::floor(a / kWallBinM))];
+  const auto densest = std::max_element(bins.begin(), bins.end(), [](const auto& x, const auto& y) { return x.second < y.second; });
+  const double xw = (densest->first + 0.5) * kWallBinM;
   const double overhang = m.half_length - xw;
   note = fmt::format("roof overhangs its gable walls by {:.2f} m", overhang);
   return overhang > st.so_overhang_m ? "SO" : "SF";

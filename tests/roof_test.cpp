@@ -123,6 +123,28 @@ TEST(RoofFit, SlopesFixTheAxisWhenAnEaveEdgeIsPulled) {
   EXPECT_LT(f.rms_m, 2 * kNoise);
 }
 
+// SO or SF by where the gable walls stand: walls 0.4 m inside the roof's ends with bargeboards
+// hanging 0.4 m at the verge (which are no wall) make SO; walls flush with the ends make SF.
+TEST(RoofFit, GableWallsInsideTheEndsAreSOFlushAreSFBargeboardsAside) {
+  const RoofModel t = truth_model(RoofForm::gable, false);
+  for (double inset : {0.4, 0.0}) {
+    SCOPED_TRACE(inset);
+    Cloud c = roof_cloud(t, 7);
+    for (int sx : {-1, 1})
+      for (double v = -0.55 * t.half_depth; v <= 0.55 * t.half_depth; v += 0.05) {
+        const double top = t.height(sx * (t.half_length - 1e-6), v);
+        for (double z = 0; z < top - 0.1; z += 0.05)  // the gable wall, up under the roof
+          c.points.push_back((t.to_survey(Vector3d(sx * (t.half_length - inset), v, z)) - c.origin).cast<float>());
+        if (inset > 0)
+          for (double z = top - 0.4; z < top - 0.05; z += 0.03)  // the bargeboard at the verge
+            c.points.push_back((t.to_survey(Vector3d(sx * (t.half_length - 0.02), v, z)) - c.origin).cast<float>());
+      }
+    const RoofFit f = fit_roof(c);
+    ASSERT_EQ(f.status, RoofFitStatus::found) << f.reason;
+    EXPECT_EQ(f.model.roof_type, inset > 0 ? "SO" : "SF") << f.reason;
+  }
+}
+
 TEST(RoofFit, GivenTypeIsUsedAndAContradictionSaid) {
   const RoofModel t = truth_model(RoofForm::hip, false);
   RoofFitSettings st;

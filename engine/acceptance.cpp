@@ -11,6 +11,7 @@ namespace jishou {
 const char* to_string(FitStatus s) {
   switch (s) {
     case FitStatus::accepted: return "accepted";
+    case FitStatus::ambiguous: return "ambiguous";
     case FitStatus::rejected: return "rejected";
     case FitStatus::degenerate: return "degenerate";
     case FitStatus::failed: return "failed";
@@ -27,7 +28,17 @@ Verdict accept_fit(const FitQuality& q, const AcceptanceSettings& s) {
   if (q.coverage < s.min_coverage)
     return {FitStatus::rejected,
             fmt::format("scan supports only {:.0f}% of the template (need {:.0f}%)", 100 * q.coverage, 100 * s.min_coverage)};
+  const double residual_limit = std::max(s.max_residual_of_noise * q.scan_noise_m, s.residual_floor_of_tolerance * s.tolerance_m);
+  if (q.residual_m > residual_limit)
+    return {FitStatus::rejected,
+            fmt::format("the scan lies {:.1f} mm from the template in the median, over {:.1f} mm ({:.1f}× the scan's noise "
+                        "{:.1f} mm): it is not on the fit",
+                        1000 * q.residual_m, 1000 * residual_limit, s.max_residual_of_noise, 1000 * q.scan_noise_m)};
   if (q.scale_at_bound && s.scale_bound_rejects) return {FitStatus::rejected, "the per-axis scale is pinned at its bound"};
+  if (q.runner_up > s.max_runner_up)
+    return {FitStatus::ambiguous, fmt::format("a pose placed apart from the fit fits nearly as well (the fit's penalty is {:.0f}% of its; "
+                                                          "a unique fit: at most {:.0f}%)",
+                                              100 * q.runner_up, 100 * s.max_runner_up)};
   return {FitStatus::accepted, fmt::format("RMS {:.4f} m within {:.4f} m, coverage {:.0f}%", q.rms_m, s.tolerance_m,
                                            100 * q.coverage)};
 }

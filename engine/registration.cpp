@@ -22,13 +22,14 @@ namespace {
 constexpr double kIndexCellVoxels = 0.7;
 // Salts of the random streams drawn from the seed (each stage its own stream).
 constexpr std::uint64_t kSaltScorePoints = 0x5C0E, kSaltRescoring = 0xF1E, kSaltRescoringScan = 0x5CA,
-                        kSaltFinal = 0xF17E, kYawSeedIndex = 0xCE00;
+                        kSaltFinal = 0xF17E, kYawSeedIndex = 0xCE00, kSaltProbe = 0x7A2E;
 // Scan noise: points sampled from the final crop, each with this many neighbours for its local
 // plane (the residual of the smallest PCA axis; a point with fewer found is skipped).
 constexpr std::size_t kNoiseSamples = 300, kNoiseNeighbours = 12, kMinPlaneNeighbours = 4;
 constexpr std::uint64_t kSaltNoise = 0x4015E;
-// A refined pose is distinct from the final one beyond this shift (× template size) or rotation.
-constexpr double kDistinctShiftOfSize = 0.1, kDistinctRotationDeg = 10.0;
+// The median residual: scan points sampled from the placed template's box.
+constexpr std::size_t kResidualSamples = 1000;
+constexpr std::uint64_t kSaltResidual = 0x2E51D;
 // Relative slack of the bound tests (a scale at its bound, the coverage reach).
 constexpr double kBoundSlack = 1e-6;
 // Scan extents at or below this (m) are one point; scale priors are floored here.
@@ -163,7 +164,7 @@ class RegistrationChain {
                                                    cs_.anchor_within ? " inside the detection's region" : "",
                                                    st_.up_axis ? " while standing upright" : ""));
     const double t_candidates = since(t_stage);
-    const ScalingIcpResult icp = final_fit(*best, t_candidates);
+    const ScalingIcpResult icp = settle_rival(final_fit(*best, t_candidates), t_candidates);
     r_.seconds.fine = since(t_stage);
     return assess(icp);
   }
@@ -379,35 +380,106 @@ class RegistrationChain {
     return sum / double(std::max<std::size_t>(1, rescoring_scan_.size()));
   }
 
-  // 6b. Refined candidates: a short isotropic ICP from each start on a crop around it, re-ranked
-  // by template → scan plus scan → template Huber terms; the best one, if any stays admissible.
-  // Also keeps the refined poses and penalties (the runner-up test of the assessment).
+  // A short isotropic point-to-plane ICP from `start` on a crop around it (each candidate's
+  // refinement); nothing when the crop is too small or the result leaves the priors.
+  std::optional<Similarity> refine_start(const Similarity& start, std::uint64_t salt) const {
+    const auto crop = crop_to_template(scan_, start, tlo_, thi_, st_.scales.candidate_crop_of_size * templ_.size * s0_);
+    if (crop.size() < st_.min_points) return std::nullopt;
+    const auto sub = pick(crop, st_.candidate_points, st_.seed ^ salt);
+    ScalingIcpSettings f = fine_settings_for(start);
+    f.max_iterations = st_.candidate_iterations;
+    f.reverse_points = std::min(f.reverse_points, st_.candidate_points);
+    f.isotropic = true;  // candidates are compared at one scale: clutter cannot squash an axis
+    f.point_to_plane = true;
+    const NearestIndex sub_index(sub, float(kIndexCellVoxels * voxel_));
+    const ScalingIcpResult icp = scaling_icp(*templ_.dense_index, sub, start, f, &sub_index, templ_.dense_normals);
+    if (outside_prior(icp.T) || too_tilted(icp.T) || off_facing(icp.T)) return std::nullopt;
+    return icp.T;
+  }
+
+  // The re-ranking penalty of a pose: template → scan plus scan → template Huber terms.
+  double rescored_penalty(const Similarity& T) const {
+    return score_pose(T, ScoreSet{rescoring_points_, &*score_tree_}, cs_).penalty + scan_term(T);
+  }
+
+  // 6b. Refined candidates: each start refined (above) and re-ranked by the rescored penalty; the
+  // best one, if any stays admissible. Keeps the refined poses for the uniqueness test.
   std::optional<Similarity> best_candidate(const std::vector<Hypothesis>& starts) {
-    const ScoreSet rescore_set{rescoring_points_, &*score_tree_};
     std::optional<Similarity> best_T;
     double best_penalty = INFINITY;
     for (const Hypothesis& h : starts) {
-      const auto crop = crop_to_template(scan_, h.T, tlo_, thi_, st_.scales.candidate_crop_of_size * templ_.size * s0_);
-      if (crop.size() < st_.min_points) continue;
-      const auto sub = pick(crop, st_.candidate_points, st_.seed ^ h.index);
-      ScalingIcpSettings f = fine_settings_for(h.T);
-      f.max_iterations = st_.candidate_iterations;
-      f.reverse_points = std::min(f.reverse_points, st_.candidate_points);
-      f.isotropic = true;  // candidates are compared at one scale: clutter cannot squash an axis
-      f.point_to_plane = true;
-      const NearestIndex sub_index(sub, float(kIndexCellVoxels * voxel_));
-      const ScalingIcpResult icp = scaling_icp(*templ_.dense_index, sub, h.T, f, &sub_index, templ_.dense_normals);
-      if (outside_prior(icp.T) || too_tilted(icp.T) || off_facing(icp.T)) continue;
-      Hypothesis scored = score_pose(icp.T, rescore_set, cs_);
-      scored.penalty += scan_term(icp.T);
-      if (st_.observer) st_.observer("refined", full(icp.T), scored.penalty);
-      if (st_.diagnostics) refined_.push_back({icp.T, scored.penalty});
-      if (scored.penalty < best_penalty) {
-        best_penalty = scored.penalty;
-        best_T = icp.T;
+      const std::optional<Similarity> T = refine_start(h.T, h.index);
+      if (!T) continue;
+      const double penalty = rescored_penalty(*T);
+      if (st_.observer) st_.observer("refined", full(*T), penalty);
+      refined_.push_back({*T, penalty});
+      if (penalty < best_penalty) {
+        best_penalty = penalty;
+        best_T = *T;
       }
     }
     return best_T;
+  }
+
+  // The template's half turns the priors admit: about the up axis when one stands upright, else
+  // about each template axis (a turn keeps every axis on an axis, as up_any_axis wants).
+  std::vector<Eigen::Vector3d> turn_axes() const {
+    if (st_.up_axis) return {st_.up_axis->normalized()};
+    return {Eigen::Vector3d::UnitX(), Eigen::Vector3d::UnitY(), Eigen::Vector3d::UnitZ()};
+  }
+
+  // T composed with a half turn of the template about `axis` through its box centre.
+  Similarity half_turned(const Similarity& T, const Eigen::Vector3d& axis) const {
+    const Eigen::Matrix3d A = Eigen::AngleAxisd(M_PI, axis).toRotationMatrix();
+    const Eigen::Vector3d c = 0.5 * (tlo_ + thi_).cast<double>();
+    Similarity out = T;
+    out.R = T.R * A;
+    out.s = Eigen::Vector3d::Constant(T.s.mean());
+    out.t = T.apply(c) - out.R * (out.s.cwiseProduct(c));
+    return out;
+  }
+
+  // RMS distance between where two poses put the rescoring template points (scan units).
+  double placement_distance(const Similarity& A, const Similarity& B) const {
+    double sum = 0;
+    for (const auto& p : rescoring_points_) sum += (A.apply(p.cast<double>()) - B.apply(p.cast<double>())).squaredNorm();
+    return std::sqrt(sum / double(std::max<std::size_t>(1, rescoring_points_.size())));
+  }
+
+  // 6d. Uniqueness: rivals are the refined candidates and the final pose's half turns (refined
+  // alike) turned from it beyond the distinct-turn limit; the best of them gets a final fit of its
+  // own and both finals are rescored. A rival clearly better becomes the fit; the other's ratio is
+  // FitQuality::runner_up (the assessment calls a near tie ambiguous).
+  ScalingIcpResult settle_rival(ScalingIcpResult fit, double t_candidates) {
+    if (!st_.uniqueness.enabled || st_.facing) return fit;  // a heading prior already rules the turned poses out
+    std::optional<Similarity> rival;
+    double rival_penalty = INFINITY;
+    auto consider = [&](const Similarity& P, double penalty) {
+      if (penalty < rival_penalty && rotation_angle_deg(P.R, fit.T.R) > st_.uniqueness.distinct_turn_deg) {
+        rival_penalty = penalty;
+        rival = P;
+      }
+    };
+    for (const auto& [P, penalty] : refined_) consider(P, penalty);
+    if (st_.uniqueness.probe)
+      for (const Eigen::Vector3d& axis : turn_axes())
+        if (const auto alt = refine_start(half_turned(fit.T, axis), kSaltProbe)) consider(*alt, rescored_penalty(*alt));
+    if (!rival || rescored_penalty(fit.T) < st_.uniqueness.rival_gate * rival_penalty) return fit;
+    ScalingIcpResult other = final_fit(*rival, t_candidates);
+    if (outside_prior(other.T) || too_tilted(other.T) || off_facing(other.T)) return fit;
+    double own = rescored_penalty(fit.T), theirs = rescored_penalty(other.T);
+    if (theirs < own * (1 - st_.uniqueness.adopt_margin)) {
+      log_debug("uniqueness: a rival turned {:.0f}° fits better ({:.4g} < {:.4g}); it is the fit", rotation_angle_deg(other.T.R, fit.T.R),
+                theirs, own);
+      std::swap(fit, other);
+      std::swap(own, theirs);
+    }
+    if (theirs > 0 && placement_distance(other.T, fit.T) > st_.acceptance.tolerance_m) {
+      r_.quality.runner_up = own / theirs;
+      r_.quality.runner_up_turn_deg = rotation_angle_deg(other.T.R, fit.T.R);
+      r_.quality.runner_up_apart_m = placement_distance(other.T, fit.T);
+    }
+    return fit;
   }
 
   // 6c. Final fit on a tighter crop: isotropic point-to-plane, then the bounded per-axis scale
@@ -415,7 +487,6 @@ class RegistrationChain {
   ScalingIcpResult final_fit(Similarity best_T, double t_candidates) {
     const auto crop = crop_to_template(scan_, best_T, tlo_, thi_, st_.scales.final_crop_of_size * templ_.size * s0_);
     const auto sub = pick(crop, st_.fine_points, st_.seed ^ kSaltFinal);
-    if (st_.diagnostics) r_.quality.scan_noise_m = local_plane_noise(crop);
     ScalingIcpSettings f = fine_settings_for(best_T);
     const NearestIndex sub_index(sub, float(kIndexCellVoxels * voxel_));
     ScalingIcpSettings fi = f;
@@ -426,7 +497,6 @@ class RegistrationChain {
     log_debug("fine: candidates {:.4f} s, iso {} iterations", t_candidates, iso.iterations);
     f.max_distance = st_.scales.aniso_cutoff_of_min * f.min_distance;
     const ScalingIcpResult icp = scaling_icp(*templ_.dense_index, sub, best_T, f, &sub_index);
-    r_.icp_iterations = icp.iterations;
     log_debug("fine: aniso {} iterations", icp.iterations);
     return icp;
   }
@@ -458,6 +528,29 @@ class RegistrationChain {
     return res[res.size() / 2];
   }
 
+  // The median point-to-plane distance from the scan points in the placed template's box to its
+  // surface (each point's nearest template sample within `reach`; farther ones count as `reach`):
+  // about the scan's noise for a right fit, more where the template slid, stretched or turned.
+  double median_residual(const Similarity& T, double reach) const {
+    const auto inside = pick(crop_to_template(scan_, T, tlo_, thi_, 0.0), kResidualSamples, st_.seed ^ kSaltResidual);
+    if (inside.empty()) return reach;
+    const double s = T.s.mean();
+    std::vector<double> d;
+    d.reserve(inside.size());
+    for (const auto& q : inside) {
+      const Eigen::Vector3f p = T.apply_inverse(q.cast<double>()).cast<float>();
+      const auto [i, d2] = templ_.dense_index->nearest_within(p, float(reach / s));
+      if (!std::isfinite(d2)) {
+        d.push_back(reach);
+        continue;
+      }
+      const Eigen::Vector3d n = (T.R * templ_.dense_normals[i].cast<double>().cwiseQuotient(T.s)).normalized();
+      d.push_back(std::min(reach, std::abs(n.dot(q.cast<double>() - T.apply(templ_.dense[i].cast<double>())))));
+    }
+    std::nth_element(d.begin(), d.begin() + std::ptrdiff_t(d.size() / 2), d.end());
+    return d[d.size() / 2];
+  }
+
   // Fraction of the scan points inside the placed template's box that lie within `reach` of its
   // surface: a fit on clutter leaves the clutter inside its box unexplained.
   double explained_fraction(const Similarity& T, double reach) const {
@@ -469,19 +562,6 @@ class RegistrationChain {
     for (const auto& q : inside)
       on += std::isfinite(templ_.dense_index->nearest_within(T.apply_inverse(q.cast<double>()).cast<float>(), r).second);
     return double(on) / double(inside.size());
-  }
-
-  // The best refined penalty over that of the best pose distinct from the final one (rotated or
-  // moved beyond the same-pose limits); 0 when every refined pose is the same.
-  double runner_up_ratio(const Similarity& T) const {
-    double best = INFINITY, other = INFINITY;
-    for (const auto& [P, penalty] : refined_) {
-      best = std::min(best, penalty);
-      const bool same = (P.t - T.t).norm() < kDistinctShiftOfSize * templ_.size * s0_ &&
-                        rotation_angle_deg(P.R, T.R) < kDistinctRotationDeg;
-      if (!same) other = std::min(other, penalty);
-    }
-    return std::isfinite(other) && other > 0 ? best / other : 0.0;
   }
 
   // What the fit derived, as far as it got (zeros for stages not reached).
@@ -508,6 +588,10 @@ class RegistrationChain {
     r_.quality.rms_m = icp.rms;
     r_.quality.inliers = icp.inliers;
     r_.quality.inlier_ratio = icp.inlier_ratio;
+    r_.icp_iterations = icp.iterations;
+    r_.quality.scan_noise_m =
+        local_plane_noise(crop_to_template(scan_, T, tlo_, thi_, st_.scales.final_crop_of_size * templ_.size * s0_));
+    r_.quality.residual_m = median_residual(T, st_.acceptance.tolerance_m);
     const float tol2 = float(st_.acceptance.tolerance_m * st_.acceptance.tolerance_m);
     std::size_t covered = 0;
     const float reach = float(st_.acceptance.tolerance_m * (1 + kBoundSlack));  // bounded search, then the exact test
@@ -515,7 +599,6 @@ class RegistrationChain {
     r_.quality.coverage = double(covered) / double(std::max<std::size_t>(1, rescoring_points_.size()));
     if (st_.diagnostics) {
       r_.quality.explained = explained_fraction(T, st_.acceptance.tolerance_m);
-      r_.quality.runner_up = runner_up_ratio(T);
     }
     const ScaleEstimate& se = r_.scale_estimate;
     for (int j = 0; j < 3; ++j)

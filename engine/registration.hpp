@@ -69,6 +69,17 @@ struct RegistrationScales {
   double score_voxel_divisor = 3;            // a dense scan is scored at voxel / this
 };
 
+// The uniqueness test after the final fit (not with a heading prior, which rules the turns out):
+// the best pose turned away from it (a refined candidate, or the fit half turned about a template
+// axis the priors admit) fitted too, and both rescored.
+struct UniquenessSettings {
+  bool enabled = true;            // off: no rival fitted, FitQuality::runner_up stays 0 (never ambiguous)
+  bool probe = true;              // off: no half turns tried (the rivals are the refined candidates only)
+  double distinct_turn_deg = 10;  // a rival is turned from the fit beyond this (nearer: the same pose, slid)
+  double adopt_margin = 0.02;     // a rival's final fit rescored below (1 − this) × the fit's replaces it
+  double rival_gate = 0.6;        // the rival gets a final fit only when the fit's penalty is at least this × its
+};
+
 struct RegistrationSettings {
   std::uint64_t seed = 1;              // drives every random choice (printed in reports)
   double scale_prior = 1.0;            // expected template → scan scale (nominal size / mesh size)
@@ -96,6 +107,7 @@ struct RegistrationSettings {
   int candidate_iterations = 8;       // iterations of each candidate's short ICP
   std::size_t fine_points = 3000;      // scan points used by the final ICP (subset)
   AcceptanceSettings acceptance;
+  UniquenessSettings uniqueness;
   std::optional<Eigen::Vector3d> up_axis;  // template axis that stands upright in the world (+z)
   bool up_any_axis = false;            // without up_axis: some template axis stands upright (axis-aligned model)
   double max_final_tilt_deg = 20;      // with up_axis: refined and final poses may tilt it at most this far (the
@@ -111,7 +123,7 @@ struct RegistrationSettings {
   std::optional<Eigen::Vector3d> facing;
   double max_facing_deg = 40;
   std::size_t min_points = 10;         // fewer scan points → degenerate
-  bool diagnostics = false;            // also measure FitQuality's scan_noise_m, explained, runner_up (a few ms;
+  bool diagnostics = false;            // also measure FitQuality::explained (a few ms;
                                        // register and bench report them, the run does not need them)
   const ComputeBackend* backend = nullptr;  // FPFH, matching and SAC-IA scoring (null: the oneTBB CPU path)
   // Diagnostics only: called with (stage, T template → world in full coordinates, score) for each

@@ -15,10 +15,8 @@
 #include <chrono>
 #include <cmath>
 #include <filesystem>
-#include <fstream>
 #include <iostream>
 #include <nlohmann/json.hpp>
-#include <sstream>
 #include <string>
 #include <thread>
 
@@ -31,8 +29,7 @@
 #include "library/atomic_file.hpp"
 #include "library/median.hpp"
 #include "library/cpus.hpp"
-#include "library/mesh_io.hpp"
-#include "library/random.hpp"
+#include "synth/range_scan_cases.hpp"
 
 namespace fs = std::filesystem;
 using namespace jishou;
@@ -81,69 +78,26 @@ nlohmann::json part_cases(const fs::path& dir) {
   return out;
 }
 
-// gt_poses.txt: name line, then 4 rows of the scan → model transform.
-std::vector<std::pair<std::string, Eigen::Matrix4d>> read_poses(const fs::path& file) {
-  std::ifstream in(file);
-  std::vector<std::pair<std::string, Eigen::Matrix4d>> out;
-  std::string line;
-  while (std::getline(in, line)) {
-    if (line.empty() || line[0] == '#') continue;
-    std::string name = line;
-    Eigen::Matrix4d T;
-    for (int r = 0; r < 4; ++r) {
-      std::getline(in, line);
-      std::istringstream ss(line);
-      for (int k = 0; k < 4; ++k) ss >> T(r, k);
-    }
-    out.emplace_back(name, T);
-  }
-  return out;
-}
-
 nlohmann::json part_bunny(const fs::path& dir) {
   nlohmann::json out = nlohmann::json::array();
-  const Mesh bunny = read_mesh(dir / "reference" / "bun_zipper_res3.ply");
-  const auto [blo, bhi] = bunny.local_bounds();
-  const double size = double((bhi - blo).maxCoeff());
+  const auto cases = bunny_range_cases(dir);
+  const double size = cases.empty() ? 0 : cases.front().c.tolerance_m / 0.02;
   std::cout << fmt::format("\n== bunny: reference bun_zipper_res3 ({:.3f} m) into the 10 real range scans ==\n"
                            "success: error < 2 % of the bunny's size ({:.1f} mm); the scan is moved by a known similarity\n"
                            "{:<12} {:>6} {:>8} {:>10} {:>10} {:>8}\n",
                            size, 20 * size, "scan", "kind", "points", "error_mm", "status", "seconds");
-  CounterRng rng(2026, 0);
-  for (const auto& [name, T_scan_model] : read_poses(dir / "gt_poses.txt")) {
-    const Cloud raw = read_cloud(dir / name);
-    for (int aniso = 0; aniso < 2; ++aniso) {
-      // Known similarity, applied along the template (model) axes: scan' = c·Q·(M⁻¹·diag(s)·M·p) + u,
-      // M = scan → model; the truth is then template → scan' = [c·Q·M⁻¹·diag(s), u].
-      const double c = std::exp(std::log(0.8) + (std::log(1.25) - std::log(0.8)) * rng.uniform());
-      Eigen::Vector3d s = Eigen::Vector3d::Ones();
-      if (aniso)
-        for (int j = 0; j < 3; ++j) s(j) = 1 + 0.12 * (2 * rng.uniform() - 1);
-      const Eigen::Matrix3d Q = Eigen::AngleAxisd(2 * M_PI * rng.uniform(), Eigen::Vector3d(rng.normal(), rng.normal(), rng.normal()).normalized())
-                                    .toRotationMatrix();
-      const Eigen::Vector3d u(rng.uniform() * 10, rng.uniform() * 10, rng.uniform() * 2);
-      const Eigen::Matrix4d M = T_scan_model, Mi = M.inverse();
-      Eigen::Matrix4d A = Eigen::Matrix4d::Identity();
-      A.topLeftCorner<3, 3>() = c * Q;
-      A.topRightCorner<3, 1>() = u;
-      Eigen::Matrix4d S = Eigen::Matrix4d::Identity();
-      S.topLeftCorner<3, 3>() = s.asDiagonal();
-      const Eigen::Matrix4d truth = A * Mi * S;  // template (model frame) → moved scan
-      const Eigen::Matrix4d move = A * Mi * S * M;
-      Cloud scan;
-      scan.origin = move.topRightCorner<3, 1>();
-      for (std::size_t i = 0; i < raw.size(); ++i)
-        scan.points.push_back((move.topLeftCorner<3, 3>() * raw.point(i)).cast<float>());
-      RegistrationSettings rs;
-      rs.acceptance.tolerance_m = 0.02 * size;
-      rs.scale = ScaleSettings{};
-      const auto r = run(bunny, scan, rs, 2);
-      const double e = r.has_pose ? bench_error_m(bunny, r.T, truth) : INFINITY;
-      std::cout << fmt::format("{:<12} {:>6} {:>8} {:>10.2f} {:>10} {:>8.3f}{}\n", name, aniso ? "aniso" : "iso", scan.size(),
-                               e * 1000, to_string(r.status), r.seconds.total, e < 0.02 * size ? "" : "   <- miss");
-      out.push_back({{"scan", name}, {"anisotropic", bool(aniso)}, {"scale", c}, {"error_m", std::isfinite(e) ? e : -1.0},
-                     {"success", e < 0.02 * size}, {"status", to_string(r.status)}, {"seconds", r.seconds.total}});
-    }
+  for (const RangeScanCase& rc : cases) {
+    const BenchCase& c = rc.c;
+    RegistrationSettings rs;
+    rs.acceptance.tolerance_m = c.tolerance_m;
+    rs.scale = ScaleSettings{};
+    const auto r = run(c.templ, c.scan, rs, 2);
+    const double e = r.has_pose ? bench_error_m(c.templ, r.T, *c.truth) : INFINITY;
+    const std::string scan = c.name.substr(0, c.name.rfind('-'));
+    std::cout << fmt::format("{:<12} {:>6} {:>8} {:>10.2f} {:>10} {:>8.3f}{}\n", scan, rc.anisotropic ? "aniso" : "iso",
+                             c.scan.size(), e * 1000, to_string(r.status), r.seconds.total, e < c.tolerance_m ? "" : "   <- miss");
+    out.push_back({{"scan", scan}, {"anisotropic", rc.anisotropic}, {"scale", rc.scale}, {"error_m", std::isfinite(e) ? e : -1.0},
+                   {"success", e < c.tolerance_m}, {"status", to_string(r.status)}, {"seconds", r.seconds.total}});
   }
   return out;
 }

@@ -70,6 +70,10 @@ RegistrationResult fit_code(const std::string& code, const Detection& d, const C
   rs.region = d.region.bounds(0);
   rs.region_slack = st.centre_slack_fraction;
   rs.facing = d.facing;
+  // The run's priors (region, up axis, heading, then the building's grade and consistency checks)
+  // decide among turned poses; the uniqueness test would call a sparse row beast's flat ties
+  // ambiguous and place fewer right ones (roof_bench seed 5, given: 71.6 → 61.0 % within LoD 300).
+  rs.uniqueness.enabled = false;
   rs.aniso_bound = aniso_bound_for(proportion_rule_for(e.category), rs.aniso_bound);
   rs.backend = store.backend();
   const double nominal = rs.scale_prior;

@@ -16,6 +16,11 @@ namespace jishou {
 
 namespace {
 
+constexpr double kAnisoHalfRange = 0.12;            // per-axis scale within ±this of the common scale
+constexpr double kOneSidedArcDeg = 40;              // a one-sided survey's stations within this arc
+constexpr std::size_t kPointsPerRayBudget = 10000;  // the rays per view grow with the points asked beyond this
+constexpr double kStationOutside = 1.1;             // a station at least this × the scene's bounding radius away
+
 void add_box(Mesh& m, const Eigen::Vector3d& lo, const Eigen::Vector3d& hi, const Eigen::Matrix3d& R,
              const Eigen::Vector3d& t) {
   const auto base = std::uint32_t(m.vertices.size());
@@ -56,6 +61,18 @@ void append(Mesh& dst, const Mesh& src, const Eigen::Matrix3d& L, const Eigen::V
   for (const auto& f : src.faces) dst.faces.push_back({base + f[0], base + f[1], base + f[2]});
 }
 
+// A scanner station inside the scene's bounding sphere (a large component's clutter reaches past
+// the drawn distance) moves out along its direction from the centre to kStationOutside × the radius.
+Eigen::Vector3d outside_of(const Mesh& scene, const Eigen::Vector3d& station) {
+  const auto [lo, hi] = scene.local_bounds();
+  const Eigen::Vector3d centre = 0.5 * (lo.cast<double>() + hi.cast<double>());
+  double radius = 0;
+  for (const auto& v : scene.vertices) radius = std::max(radius, (v.cast<double>() - centre).norm());
+  const Eigen::Vector3d d = station - centre;
+  if (d.norm() > radius * kStationOutside) return station;
+  return centre + d.normalized() * radius * kStationOutside;
+}
+
 Eigen::Matrix3d rotation_taking(const Eigen::Vector3d& from, const Eigen::Vector3d& to) {
   return Eigen::Quaterniond::FromTwoVectors(from, to).toRotationMatrix();
 }
@@ -87,8 +104,17 @@ BenchCase generate_case(const Mesh& mesh_in, const CaseSpec& spec) {
   const Eigen::Matrix3d R = R_tilt * Eigen::AngleAxisd(yaw, Eigen::Vector3d::UnitZ()).toRotationMatrix() * R_up;
   const double common = std::exp(std::log(0.8) + (std::log(1.2) - std::log(0.8)) * rng.uniform());
   Eigen::Vector3d s = Eigen::Vector3d::Constant(common);
-  if (spec.anisotropic)
-    for (int j = 0; j < 3; ++j) s(j) = common * (1 + 0.12 * (2 * rng.uniform() - 1));
+  if (spec.anisotropic && spec.aniso_min_spread > 0) {
+    // Smallest and largest axes at common·(1 ∓ h), h at least what the spread needs; the third between.
+    const double h_min = spec.aniso_min_spread / (2 + spec.aniso_min_spread);
+    const double h = h_min + (kAnisoHalfRange - h_min) * rng.uniform();
+    const Eigen::Vector3d f(1 - h, 1 + h * (2 * rng.uniform() - 1), 1 + h);
+    static constexpr int kOrders[6][3] = {{0, 1, 2}, {0, 2, 1}, {1, 0, 2}, {1, 2, 0}, {2, 0, 1}, {2, 1, 0}};
+    const auto& o = kOrders[rng.below(6)];
+    for (int j = 0; j < 3; ++j) s(o[j]) = common * f(j);
+  } else if (spec.anisotropic) {
+    for (int j = 0; j < 3; ++j) s(j) = common * (1 + kAnisoHalfRange * (2 * rng.uniform() - 1));
+  }
   const Eigen::Matrix3d L = R * s.asDiagonal();
   // World placement before the offset: the component's base centre at the origin, ridge below.
   Mesh comp_world;
@@ -126,21 +152,25 @@ BenchCase generate_case(const Mesh& mesh_in, const CaseSpec& spec) {
       add_roof(scene, 4.0 * size + 1.0, width / 2, -height, 1.5 * size + 1.0, slope, sd == 0 ? 1.0 : -1.0, period, Rr,
                ridge_top);
   }
-  // Viewpoints: 3–6, elevation 20–70° (30 %: one at 5–15°), 6–25 m, full circle or a partial arc.
+  // Viewpoints: 3–6, elevation 20–70° (30 %: one at 5–15°), 6–25 m, full circle or a partial arc;
+  // one-sided: one or two within a 40° arc.
   VirtualScanSettings vs;
   vs.seed = spec.seed;
-  const int views = 3 + int(rng.below(4));
-  const double arc = spec.partial ? (120 + 80 * rng.uniform()) * M_PI / 180 : 2 * M_PI;
+  const int views = spec.one_sided ? 1 + int(rng.below(2)) : 3 + int(rng.below(4));
+  const double arc = spec.one_sided ? kOneSidedArcDeg * M_PI / 180
+                     : spec.partial ? (120 + 80 * rng.uniform()) * M_PI / 180
+                                    : 2 * M_PI;
   const double az0 = 2 * M_PI * rng.uniform();
   const bool low = rng.uniform() < 0.3;
   const Eigen::Vector3d aim(0, 0, 0.5 * ext_w.z());
   for (int v = 0; v < views; ++v) {
     const double el = (low && v == 0 ? 5 + 10 * rng.uniform() : 20 + 50 * rng.uniform()) * M_PI / 180;
-    const double az = az0 + arc * (spec.partial ? (v + rng.uniform() * 0.5) / views : (v + 0.5 * rng.uniform()) / views);
+    const bool in_arc = spec.partial || spec.one_sided;
+    const double az = az0 + arc * (in_arc ? (v + rng.uniform() * 0.5) / views : (v + 0.5 * rng.uniform()) / views);
     const double dist = 6 + 19 * rng.uniform();
-    vs.viewpoints.push_back(aim + dist * Eigen::Vector3d(std::cos(el) * std::cos(az), std::cos(el) * std::sin(az), std::sin(el)));
+    vs.viewpoints.push_back(outside_of(scene, aim + dist * Eigen::Vector3d(std::cos(el) * std::cos(az), std::cos(el) * std::sin(az), std::sin(el))));
   }
-  vs.rays_per_view = spec.clutter ? 250000 : 60000;
+  vs.rays_per_view = (spec.clutter ? 250000 : 60000) * std::max<std::size_t>(1, spec.points / kPointsPerRayBudget);
   vs.noise_sigma = spec.noise_sigma_m;
   const ScanResult scanned = virtual_scan(scene, vs, spec.name);
   // Crop: the component box + 0.25·size + 0.05 m horizontally, down to 0.35·size + 0.1 m below the top of the ridge.
@@ -202,6 +232,8 @@ void write_bench_case(const BenchCase& c, const CaseSpec& spec, const std::files
                {"anisotropic", spec.anisotropic},
                {"offset", spec.offset},
                {"template_size_m", spec.size_m}};
+  if (spec.aniso_min_spread > 0) j["info"]["aniso_min_spread"] = spec.aniso_min_spread;
+  if (spec.one_sided) j["info"]["one_sided"] = true;
   write_text_atomic(dir / "case.json", j.dump(1) + "\n");
 }
 

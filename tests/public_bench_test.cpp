@@ -42,10 +42,11 @@ TEST(ComparePoses, RecoversAngleScaleAndShiftOfAKnownPose) {
   EXPECT_GT(d.centroid_shift_m, 0.0);
 }
 
-// Today's figures (perf/registration_bench, README): 22 of 24 within the case tolerance; one false
-// accept (pub20, a 1k-point clutter scan fitted upright 350 mm off). Success may rise, never fall.
-constexpr int kPublicSuccessAtLeast = 22;
-constexpr int kPublicFalseAcceptsAtMost = 1;
+// Today's figures (perf/judge_bench, README): 23 of 24 within the case tolerance and no false
+// accept (pub20, fitted upright 350 mm off, was one until the uniqueness test turned it round).
+// Success may rise, never fall; issue 15's goal is no false accept here.
+constexpr int kPublicSuccessAtLeast = 23;
+constexpr int kPublicFalseAcceptsAtMost = 0;
 
 TEST(PublicBench, SuccessCountAndFalseAcceptsHold) {
   JISHOU_REQUIRE_SHARED(shared);

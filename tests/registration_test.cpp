@@ -5,10 +5,12 @@
 #include <oneapi/tbb/task_arena.h>
 
 #include <Eigen/Geometry>
+#include <Eigen/SVD>
 #include <nlohmann/json.hpp>
 
 #include "engine/bench_case.hpp"
 #include "synth/case_generator.hpp"
+#include "synth/case_mix.hpp"
 #include "engine/registration.hpp"
 #include "library/atomic_file.hpp"
 #include "library/catalogue.hpp"
@@ -124,11 +126,17 @@ TEST(Registration, UpPriorNeverAcceptsAPoseLyingOnItsSide) {
   } else {
     EXPECT_FALSE(b.reason.empty());
   }
-  // Without the prior, the tipped scan is fitted where it lies.
+  // Without the prior, the tipped scan is fitted where it lies, and accepted only where it is right
+  // (this one lands 24 mm off, its scan 4.4 mm from it in the median over 2.2 mm noise: rejected).
   RegistrationSettings free;
   const auto f = register_template(tipped.templ, tipped.scan, free);
-  ASSERT_EQ(f.status, FitStatus::accepted) << f.reason;
+  ASSERT_TRUE(f.has_pose) << f.reason;
   EXPECT_GT(tilt_deg(f.T), 40.0);
+  Eigen::Matrix4d tip = Eigen::Matrix4d::Identity();
+  tip.topLeftCorner<3, 3>() = R.cast<double>();
+  tip.topRightCorner<3, 1>() = (c - R * c).cast<double>();
+  const bool right = bench_error_m(tipped.templ, f.T, tip * *upright.truth) < 0.02;
+  EXPECT_TRUE(f.status != FitStatus::accepted || right) << f.reason;
 }
 
 TEST(BenchCli, RunsGeneratedCasesAndWritesJson) {
@@ -184,5 +192,73 @@ TEST(Registration, FacingPriorKeepsEveryPoseWithinItsHeading) {
     EXPECT_GT(bench_error_m(c.templ, b.T, *c.truth), 0.02);
   } else {
     EXPECT_FALSE(b.reason.empty());
+  }
+}
+
+namespace {
+RegistrationResult fit_shape(double asymmetry, std::uint64_t seed) {
+  CounterRng rng(seed, 1);
+  CaseSpec spec;
+  spec.name = "shape";
+  spec.seed = seed;
+  spec.size_m = 0.4;
+  const BenchCase c = generate_case(near_symmetric_shape(asymmetry, rng), spec);
+  RegistrationSettings rs;
+  rs.up_any_axis = true;
+  return register_template(c.templ, c.scan, rs);
+}
+}  // namespace
+
+// A shape its own half turn maps onto (two equal end knobs) fits its scan as well either way
+// round: the fit must say ambiguous (the rival turned ~180°, scoring as well), never accepted.
+// The same body with one knob 60 % larger has one answer and is accepted with no close rival.
+TEST(Registration, AShapeItsOwnHalfTurnIsAmbiguousNotAccepted) {
+  for (std::uint64_t seed : {3u, 4u}) {
+    const RegistrationResult sym = fit_shape(0.0, seed);
+    ASSERT_TRUE(sym.has_pose);
+    EXPECT_EQ(sym.status, FitStatus::ambiguous) << sym.reason;
+    EXPECT_GT(sym.quality.runner_up, AcceptanceSettings{}.max_runner_up);
+    EXPECT_GT(sym.quality.runner_up_turn_deg, 150.0);
+    EXPECT_GT(sym.quality.runner_up_apart_m, AcceptanceSettings{}.tolerance_m);
+    const RegistrationResult odd = fit_shape(0.6, seed);
+    EXPECT_EQ(odd.status, FitStatus::accepted) << odd.reason;
+    EXPECT_LE(odd.quality.runner_up, AcceptanceSettings{}.max_runner_up);
+  }
+}
+
+TEST(Acceptance, ANearTieWithADistinctPoseIsAmbiguous) {
+  FitQuality q;
+  q.rms_m = 0.004;
+  q.coverage = 0.8;
+  q.inliers = 2000;
+  q.scan_noise_m = 0.003;
+  q.residual_m = 0.003;
+  const AcceptanceSettings s;
+  q.runner_up = s.max_runner_up - 0.01;
+  EXPECT_EQ(accept_fit(q, s).status, FitStatus::accepted);
+  q.runner_up = s.max_runner_up + 0.01;
+  const Verdict v = accept_fit(q, s);
+  EXPECT_EQ(v.status, FitStatus::ambiguous);
+  EXPECT_NE(v.reason.find("nearly as well"), std::string::npos) << v.reason;
+}
+
+// The mix gives each scenario in turn; its strongly anisotropic case spreads the true per-axis
+// scale by at least 14 % (singular values of the truth's linear part), as the judge set needs.
+TEST(CaseMix, EveryScenarioInTurnAndTheStrongSpreadHolds) {
+  const std::vector<CaseSource> sources = library_sources(starter());
+  CaseMix mix(sources, 7);
+  const auto& tags = scenario_tags();
+  for (std::size_t i = 0; i < tags.size(); ++i) {
+    const MixedCase m = mix.next();
+    EXPECT_EQ(m.scenario, tags[i]);
+    if (m.scenario != "aniso-strong" && m.scenario != "one-sided" && m.scenario != "near-symmetric") continue;
+    const BenchCase c = generate_case(m.mesh, m.spec);
+    const Eigen::Vector3d sv = Eigen::JacobiSVD<Eigen::Matrix3d>(c.truth->topLeftCorner<3, 3>()).singularValues();
+    if (m.scenario == "aniso-strong") {
+      EXPECT_GE(sv.maxCoeff() / sv.minCoeff(), 1.14 - 1e-9);
+    } else {
+      EXPECT_NEAR(sv.maxCoeff() / sv.minCoeff(), 1.0, 1e-9) << m.scenario;
+    }
+    EXPECT_GT(c.scan.size(), 1000u) << m.scenario;
   }
 }

@@ -162,6 +162,7 @@ JISHOU_REGISTER_COMMAND(300, jishou::cli::setup);
 
 // `jishou bench-gen`: writes registration cases of the FORMAT.md layout from library templates.
 #include "synth/case_generator.hpp"
+#include "synth/case_mix.hpp"
 #include "library/catalogue.hpp"
 #include "synth/building_cases.hpp"
 #include "scheduler/building_input.hpp"
@@ -188,37 +189,13 @@ void run_gen(const GenOptions& o) {
                              r.cases, r.skipped);
     return;
   }
-  // Scenario mix like the public set: clean, clutter, partial, noise, sparse, outliers, anisotropic, offsets.
-  struct Scenario {
-    const char* tag;
-    std::size_t points;
-    double noise, outliers;
-    bool clutter, partial, aniso, offset;
-  };
-  static const Scenario mix[] = {
-      {"clean", 10000, 0.003, 0.0, false, false, false, false},   {"clutter", 10000, 0.003, 0.0, true, false, false, false},
-      {"clutter-partial", 10000, 0.003, 0.0, true, true, false, false}, {"noise8", 10000, 0.008, 0.0, false, false, false, false},
-      {"sparse1k", 1000, 0.003, 0.0, false, false, false, false}, {"outliers", 10000, 0.003, 0.03, true, false, false, false},
-      {"aniso", 10000, 0.003, 0.0, false, false, true, false},    {"offset-aniso", 10000, 0.003, 0.0, true, false, true, true},
-  };
-  CounterRng rng(o.seed, 0x6E4);
+  const std::vector<CaseSource> sources = library_sources(lib);
+  CaseMix mix(sources, o.seed);
   for (int i = 0; i < o.count; ++i) {
-    const Entry& e = lib.entries[rng.below(lib.entries.size())];
-    const Scenario& sc = mix[std::size_t(i) % std::size(mix)];
-    CaseSpec spec;
-    spec.name = fmt::format("gen{:02d}_{}_{}", i + 1, e.code, sc.tag);
-    spec.seed = o.seed * 1000 + std::uint64_t(i);
-    spec.size_m = e.nominal_size_m;
-    spec.points = sc.points;
-    spec.noise_sigma_m = sc.noise;
-    spec.outlier_ratio = sc.outliers;
-    spec.clutter = sc.clutter;
-    spec.partial = sc.partial;
-    spec.anisotropic = sc.aniso;
-    spec.offset = sc.offset;
-    const BenchCase c = generate_case(load_mesh(lib, e), spec);
-    write_bench_case(c, spec, std::filesystem::path(o.out) / spec.name);
-    std::cout << fmt::format("{}  {} points\n", spec.name, c.scan.size());
+    const MixedCase m = mix.next();
+    const BenchCase c = generate_case(m.mesh, m.spec);
+    write_bench_case(c, m.spec, std::filesystem::path(o.out) / m.spec.name);
+    std::cout << fmt::format("{}  {} points\n", m.spec.name, c.scan.size());
   }
 }
 

@@ -16,8 +16,11 @@ nlohmann::json registration_json(const RegistrationResult& r) {
   j["inlier_ratio"] = r.quality.inlier_ratio;
   j["inliers"] = r.quality.inliers;
   j["scan_noise_m"] = r.quality.scan_noise_m;
+  j["residual_m"] = r.quality.residual_m;
   j["explained"] = r.quality.explained;
   j["runner_up"] = r.quality.runner_up;
+  j["runner_up_turn_deg"] = r.quality.runner_up_turn_deg;
+  j["runner_up_apart_m"] = r.quality.runner_up_apart_m;
   j["icp_iterations"] = r.icp_iterations;
   j["hypotheses"] = r.hypotheses;
   j["scale_estimate"] = {{"eq1", r.scale_estimate.eq1},

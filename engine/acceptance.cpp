@@ -36,9 +36,10 @@ Verdict accept_fit(const FitQuality& q, const AcceptanceSettings& s) {
                         1000 * q.residual_m, 1000 * residual_limit, s.max_residual_of_noise, 1000 * q.scan_noise_m)};
   if (q.scale_at_bound && s.scale_bound_rejects) return {FitStatus::rejected, "the per-axis scale is pinned at its bound"};
   if (q.runner_up > s.max_runner_up)
-    return {FitStatus::ambiguous, fmt::format("a pose placed apart from the fit fits nearly as well (the fit's penalty is {:.0f}% of its; "
-                                                          "a unique fit: at most {:.0f}%)",
-                                              100 * q.runner_up, 100 * s.max_runner_up)};
+    return {FitStatus::ambiguous, fmt::format("a pose turned {:.0f}° and {:.0f} mm from the fit fits nearly as well (the fit's "
+                                                          "penalty is {:.0f}% of its; a unique fit: at most {:.0f}%)",
+                                              q.runner_up_turn_deg, 1000 * q.runner_up_apart_m, 100 * q.runner_up,
+                                              100 * s.max_runner_up)};
   return {FitStatus::accepted, fmt::format("RMS {:.4f} m within {:.4f} m, coverage {:.0f}%", q.rms_m, s.tolerance_m,
                                            100 * q.coverage)};
 }

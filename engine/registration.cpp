@@ -464,20 +464,22 @@ class RegistrationChain {
     if (st_.uniqueness.probe)
       for (const Eigen::Vector3d& axis : turn_axes())
         if (const auto alt = refine_start(half_turned(fit.T, axis), kSaltProbe)) consider(*alt, rescored_penalty(*alt));
-    if (!rival || rescored_penalty(fit.T) < st_.uniqueness.rival_gate * rival_penalty) return fit;
+    double own = rescored_penalty(fit.T);
+    if (!rival || own < st_.uniqueness.rival_gate * rival_penalty) return fit;
     ScalingIcpResult other = final_fit(*rival, t_candidates);
     if (outside_prior(other.T) || too_tilted(other.T) || off_facing(other.T)) return fit;
-    double own = rescored_penalty(fit.T), theirs = rescored_penalty(other.T);
+    double theirs = rescored_penalty(other.T);
+    const double turn = rotation_angle_deg(other.T.R, fit.T.R);
     if (theirs < own * (1 - st_.uniqueness.adopt_margin)) {
-      log_debug("uniqueness: a rival turned {:.0f}° fits better ({:.4g} < {:.4g}); it is the fit", rotation_angle_deg(other.T.R, fit.T.R),
-                theirs, own);
+      log_debug("uniqueness: a rival turned {:.0f}° fits better ({:.4g} < {:.4g}); it is the fit", turn, theirs, own);
       std::swap(fit, other);
       std::swap(own, theirs);
     }
-    if (theirs > 0 && placement_distance(other.T, fit.T) > st_.acceptance.tolerance_m) {
+    const double apart = placement_distance(other.T, fit.T);
+    if (theirs > 0 && apart > st_.acceptance.tolerance_m) {
       r_.quality.runner_up = own / theirs;
-      r_.quality.runner_up_turn_deg = rotation_angle_deg(other.T.R, fit.T.R);
-      r_.quality.runner_up_apart_m = placement_distance(other.T, fit.T);
+      r_.quality.runner_up_turn_deg = turn;
+      r_.quality.runner_up_apart_m = apart;
     }
     return fit;
   }

@@ -24,8 +24,8 @@ struct CaseSpec {
   bool partial = false;           // viewpoints within a 120–200° arc instead of all around
   bool anisotropic = false;       // per-axis scale within ±12 % of the common scale
   double aniso_min_spread = 0;    // with anisotropic: the largest per-axis scale over the smallest at least 1 + this
-  bool one_sided = false;         // one or two stations within 40° on one side (a range scan), not 3–6 around
   bool offset = false;            // survey offset ≈ (+500000, +4400000, +50) m
+  bool one_sided = false;         // one or two stations within 40° on one side (a range scan), not 3–6 around
   double tolerance_m = 0.02;
 };
 

@@ -2,7 +2,6 @@
 
 #include <fmt/format.h>
 
-#include <iterator>
 
 #include "synth/procedural_shapes.hpp"
 
@@ -10,34 +9,35 @@ namespace jishou {
 
 namespace {
 
-// One scenario of the mix: the scan's size and what the survey adds or takes away.
+// One scenario of the mix: the case's spec (points, noise, what the survey adds or takes away);
+// the near-symmetric one fits a shape made for the case instead of a drawn template.
 struct Scenario {
   const char* tag;
-  std::size_t points;
-  double noise, outliers;
-  bool clutter, partial, aniso, offset;
-  double aniso_min_spread = 0;  // per-axis scale spread the case must reach (0: any)
-  bool one_sided = false;       // one or two scanner stations on one side (a range scan)
-  bool near_symmetric = false;  // a shape made for the case, nearly its own half turn
+  CaseSpec spec;
+  bool near_symmetric = false;
 };
 
 // The first eight are bench-gen's original mix (same cases for a seed); the rest add what other
 // generators found: sparse clutter, strong anisotropy, dense crops, one-sided scans, symmetry.
-constexpr Scenario kMix[] = {
-    {"clean", 10000, 0.003, 0.0, false, false, false, false},
-    {"clutter", 10000, 0.003, 0.0, true, false, false, false},
-    {"clutter-partial", 10000, 0.003, 0.0, true, true, false, false},
-    {"noise8", 10000, 0.008, 0.0, false, false, false, false},
-    {"sparse1k", 1000, 0.003, 0.0, false, false, false, false},
-    {"outliers", 10000, 0.003, 0.03, true, false, false, false},
-    {"aniso", 10000, 0.003, 0.0, false, false, true, false},
-    {"offset-aniso", 10000, 0.003, 0.0, true, false, true, true},
-    {"sparse-clutter", 1500, 0.003, 0.0, true, false, false, false},
-    {"aniso-strong", 10000, 0.003, 0.0, true, false, true, false, 0.14},
-    {"dense50k", 50000, 0.003, 0.0, true, false, false, false},
-    {"one-sided", 10000, 0.003, 0.0, true, false, false, false, 0, true},
-    {"near-symmetric", 10000, 0.003, 0.0, true, false, false, false, 0, false, true},
-};
+// Unnamed fields keep CaseSpec's defaults (10,000 points, 3 mm noise).
+const std::vector<Scenario>& mix() {
+  static const std::vector<Scenario> m = {
+      {"clean", {}},
+      {"clutter", {.clutter = true}},
+      {"clutter-partial", {.clutter = true, .partial = true}},
+      {"noise8", {.noise_sigma_m = 0.008}},
+      {"sparse1k", {.points = 1000}},
+      {"outliers", {.outlier_ratio = 0.03, .clutter = true}},
+      {"aniso", {.anisotropic = true}},
+      {"offset-aniso", {.clutter = true, .anisotropic = true, .offset = true}},
+      {"sparse-clutter", {.points = 1500, .clutter = true}},
+      {"aniso-strong", {.clutter = true, .anisotropic = true, .aniso_min_spread = 0.14}},
+      {"dense50k", {.points = 50000, .clutter = true}},
+      {"one-sided", {.clutter = true, .one_sided = true}},
+      {"near-symmetric", {.clutter = true}, true},
+  };
+  return m;
+}
 
 constexpr std::uint64_t kShapeStream = 0x5E7;       // the near-symmetric shape's own random stream
 constexpr double kNearSymmetricSizeM[2] = {0.3, 0.6};  // its largest extent (m)
@@ -54,7 +54,7 @@ std::vector<CaseSource> library_sources(const Library& lib) {
 const std::vector<std::string>& scenario_tags() {
   static const std::vector<std::string> tags = [] {
     std::vector<std::string> t;
-    for (const Scenario& s : kMix) t.emplace_back(s.tag);
+    for (const Scenario& s : mix()) t.emplace_back(s.tag);
     return t;
   }();
   return tags;
@@ -68,20 +68,12 @@ CaseMix::CaseMix(const std::vector<CaseSource>& sources, std::uint64_t seed)
 MixedCase CaseMix::next() {
   const int i = index_++;
   const CaseSource& src = sources_[rng_.below(sources_.size())];
-  const Scenario& sc = kMix[std::size_t(i) % std::size(kMix)];
+  const Scenario& sc = mix()[std::size_t(i) % mix().size()];
   MixedCase m;
   m.scenario = sc.tag;
   CaseSpec& spec = m.spec;
+  spec = sc.spec;
   spec.seed = seed_ * 1000 + std::uint64_t(i);
-  spec.points = sc.points;
-  spec.noise_sigma_m = sc.noise;
-  spec.outlier_ratio = sc.outliers;
-  spec.clutter = sc.clutter;
-  spec.partial = sc.partial;
-  spec.anisotropic = sc.aniso;
-  spec.offset = sc.offset;
-  spec.aniso_min_spread = sc.aniso_min_spread;
-  spec.one_sided = sc.one_sided;
   if (sc.near_symmetric) {
     CounterRng shape_rng(spec.seed, kShapeStream);
     const double a = kAsymmetry[0] + (kAsymmetry[1] - kAsymmetry[0]) * shape_rng.uniform();

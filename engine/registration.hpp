@@ -77,7 +77,7 @@ struct UniquenessSettings {
   bool probe = true;              // off: no half turns tried (the rivals are the refined candidates only)
   double distinct_turn_deg = 10;  // a rival is turned from the fit beyond this (nearer: the same pose, slid)
   double adopt_margin = 0.02;     // a rival's final fit rescored below (1 − this) × the fit's replaces it
-  double rival_gate = 0.6;        // the rival gets a final fit only when the fit's penalty is at least this × its
+  double rival_gate = 0.8;        // the rival gets a final fit only when the fit's penalty is at least this × its
 };
 
 struct RegistrationSettings {

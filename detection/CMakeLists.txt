@@ -2,9 +2,19 @@
 # JSON reader), a detection's outcome and the truth-scorer interface, the crop; the YOLOv3 detector
 # (OpenCV dnn), camera poses (COLMAP, Bundler), photos and image files, and the photos-to-cloud
 # step that turns image boxes into 3D regions of the survey cloud.
-find_package(OpenImageIO REQUIRED)
 jishou_add_room(detection)
 target_link_libraries(jishou_detection ${JISHOU_ROOM_SCOPE} jishou::engine jishou::library)
 if(JISHOU_ROOM_SCOPE STREQUAL "PUBLIC")
-  target_link_libraries(jishou_detection PRIVATE jishou::opencv OpenImageIO::OpenImageIO embree TBB::tbb)
+  target_link_libraries(jishou_detection PRIVATE jishou::opencv embree TBB::tbb ${CMAKE_DL_LIBS})
 endif()
+# libjishou_imaging.so (module/): OpenCV imgcodecs + dnn and OpenImageIO behind ImagingModule,
+# loaded on first use (detection/imaging_module.hpp), built next to the jishou executable.
+add_library(jishou_imaging MODULE module/libjishou_imaging.cpp)
+set_target_properties(jishou_imaging PROPERTIES OUTPUT_NAME jishou_imaging PREFIX lib
+  LIBRARY_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR})
+target_include_directories(jishou_imaging PRIVATE ${PROJECT_BINARY_DIR}/rooms/detection)
+find_package(OpenImageIO REQUIRED)
+target_link_libraries(jishou_imaging PRIVATE jishou::opencv_io OpenImageIO::OpenImageIO)
+jishou_warnings(jishou_imaging)
+target_compile_definitions(jishou_detection PRIVATE JISHOU_IMAGING_BUILD_PATH="$<TARGET_FILE:jishou_imaging>")
+add_dependencies(jishou_detection jishou_imaging)

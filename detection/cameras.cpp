@@ -2,13 +2,13 @@
 
 #include <fmt/format.h>
 
-#include <OpenImageIO/imageio.h>
 #include <bit>
 #include <cmath>
 #include <cstring>
 #include <set>
 #include <sstream>
 
+#include "detection/imaging_module.hpp"
 #include "library/atomic_file.hpp"
 #include "library/error.hpp"
 #include "library/text_scan.hpp"
@@ -409,11 +409,10 @@ CameraSet read_bundler(const fs::path& out_file, const fs::path& list_file,
 std::pair<int, int> stored_image_size(const fs::path& file) {
   std::error_code ec;
   if (!fs::is_regular_file(file, ec)) throw MissingInput(file, "image not found");
-  auto in = OIIO::ImageInput::open(file.string());
-  if (!in) throw DataError(file, "not an image OpenImageIO can read: " + OIIO::geterror());
-  const OIIO::ImageSpec& spec = in->spec();  // the stored pixel grid; the Orientation attribute is not applied
-  const std::pair<int, int> wh{spec.width, spec.height};
-  in->close();
+  std::pair<int, int> wh{0, 0};
+  std::string error;
+  if (!imaging().stored_size(file.string(), wh.first, wh.second, error))
+    throw DataError(file, "not an image OpenImageIO can read: " + error);
   return wh;
 }
 

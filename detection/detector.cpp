@@ -5,11 +5,10 @@
 #include <stdexcept>
 
 #include <opencv2/core.hpp>
-#include <opencv2/dnn.hpp>
-#include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
 #include "detection/darknet_cfg.hpp"
+#include "detection/imaging_module.hpp"
 #include "detection/yolo_decode.hpp"
 #include "library/catalogue.hpp"
 #include "library/cpus.hpp"
@@ -39,9 +38,9 @@ auto opencv_guard(const fs::path& file, const char* doing, F&& f) -> decltype(f(
   }
 }
 
-cv::dnn::Net read_darknet(const fs::path& cfg, const fs::path& weights) {
-  return opencv_guard(cfg, "read the Darknet network",
-                      [&] { return cv::dnn::readNetFromDarknet(cfg.string(), weights.string()); });
+std::unique_ptr<ImagingNet> read_darknet(const fs::path& cfg, const fs::path& weights) {
+  const ImagingModule& im = imaging();
+  return opencv_guard(cfg, "read the Darknet network", [&] { return im.read_darknet(cfg.string(), weights.string()); });
 }
 
 }  // namespace
@@ -50,21 +49,16 @@ void read_darknet_with_opencv(const fs::path& cfg, const fs::path& weights) { (v
 
 struct Detector::Impl {
   ModelManifest model;
-  cv::dnn::Net net;
-  std::vector<std::string> out_names;
+  std::unique_ptr<ImagingNet> net;
   std::vector<YoloHead> heads;  // Darknet: the cfg's heads at the input size (rows to expect)
   int width = 0, height = 0;
   double conf = 0.25, nms = 0.45;
   int threads = 1;
 
-  std::vector<cv::Mat> forward(const cv::Mat& blob) {
+  // One pass on an 8-bit BGR canvas of the input size.
+  std::vector<cv::Mat> forward(const cv::Mat& canvas) {
     const fs::path& file = model.is_onnx() ? model.onnx : model.cfg;
-    return opencv_guard(file, "run the network", [&] {
-      net.setInput(blob);
-      std::vector<cv::Mat> outs;
-      net.forward(outs, out_names);
-      return outs;
-    });
+    return opencv_guard(file, "run the network", [&] { return net->forward(canvas); });
   }
 
   void decode(const std::vector<cv::Mat>& outs, const Letterbox& lb, std::vector<BoxCandidate>& found) const {
@@ -121,7 +115,8 @@ Detector::Detector(const ModelManifest& model, const DetectorSettings& settings)
     check_not_pointer_file(model.onnx);
     d.width = settings.input_size > 0 ? settings.input_size : model.input_width;
     d.height = settings.input_size > 0 ? settings.input_size : model.input_height;
-    d.net = opencv_guard(model.onnx, "read the ONNX model", [&] { return cv::dnn::readNetFromONNX(model.onnx.string()); });
+    const ImagingModule& im = imaging();
+    d.net = opencv_guard(model.onnx, "read the ONNX model", [&] { return im.read_onnx(model.onnx.string()); });
   } else {
     DarknetCfg cfg = read_darknet_cfg(model.cfg);
     if (cfg.classes != int(model.classes.size()))
@@ -142,13 +137,6 @@ Detector::Detector(const ModelManifest& model, const DetectorSettings& settings)
     d.heads = cfg.heads;
     d.net = read_darknet(model.cfg, model.weights);
   }
-  const fs::path& file = model.is_onnx() ? model.onnx : model.cfg;
-  opencv_guard(file, "prepare the network", [&] {
-    d.net.setPreferableBackend(cv::dnn::DNN_BACKEND_OPENCV);
-    d.net.setPreferableTarget(cv::dnn::DNN_TARGET_CPU);
-    d.out_names = d.net.getUnconnectedOutLayersNames();
-    return 0;
-  });
 }
 
 Detector Detector::from_manifest(const fs::path& manifest, const DetectorSettings& settings) {
@@ -201,8 +189,7 @@ ImageBoxes Detector::detect(const cv::Mat& image, const std::string& image_name)
   cv::Mat canvas(d.height, d.width, CV_8UC3, cv::Scalar(128, 128, 128));
   cv::resize(bgr, canvas(cv::Rect(lb.pad_x, lb.pad_y, lb.scaled_width, lb.scaled_height)),
              cv::Size(lb.scaled_width, lb.scaled_height), 0, 0, cv::INTER_LINEAR);
-  const cv::Mat blob = cv::dnn::blobFromImage(canvas, 1.0 / 255.0, cv::Size(), cv::Scalar(), true, false, CV_32F);
-  const std::vector<cv::Mat> outs = d.forward(blob);
+  const std::vector<cv::Mat> outs = d.forward(canvas);
   std::vector<BoxCandidate> found;
   d.decode(outs, lb, found);
   ImageBoxes result;
@@ -215,8 +202,8 @@ ImageBoxes Detector::detect(const cv::Mat& image, const std::string& image_name)
 ImageBoxes Detector::detect_file(const fs::path& image, const std::string& image_name) {
   std::error_code ec;
   if (!fs::is_regular_file(image, ec)) throw MissingInput(image, "no such image file");
-  const cv::Mat m = opencv_guard(image, "read the image",
-                                 [&] { return cv::imread(image.string(), cv::IMREAD_COLOR | cv::IMREAD_IGNORE_ORIENTATION); });
+  const ImagingModule& im = imaging();
+  const cv::Mat m = opencv_guard(image, "read the image", [&] { return im.read_bgr(image.string()); });
   if (m.empty()) throw DataError(image, "cannot be read as an image (not a format OpenCV reads, or damaged)");
   return detect(m, image_name.empty() ? image.filename().string() : image_name);
 }
@@ -225,9 +212,8 @@ std::vector<std::vector<int>> Detector::output_shapes() {
   Impl& d = *impl_;
   cv::setNumThreads(d.threads);
   const cv::Mat grey(d.height, d.width, CV_8UC3, cv::Scalar(128, 128, 128));
-  const cv::Mat blob = cv::dnn::blobFromImage(grey, 1.0 / 255.0, cv::Size(), cv::Scalar(), true, false, CV_32F);
   std::vector<std::vector<int>> shapes;
-  for (const cv::Mat& o : d.forward(blob)) {
+  for (const cv::Mat& o : d.forward(grey)) {
     std::vector<int> s;
     for (int i = 0; i < o.dims; ++i) s.push_back(o.size[i]);
     shapes.push_back(std::move(s));

@@ -12,5 +12,12 @@ foreach(src ${JISHOU_BENCHES})
 endforeach()
 # The detector benchmark runs the YOLO network (OpenCV dnn) on generated images.
 if(TARGET detector_bench)
-  target_link_libraries(detector_bench PRIVATE jishou::detection jishou::opencv)
+  target_link_libraries(detector_bench PRIVATE jishou::detection jishou::opencv_io)
+endif()
+# The start-up benchmark spawns the CLI and loads the imaging module on its own, for the baseline.
+if(TARGET startup_bench)
+  target_compile_definitions(startup_bench PRIVATE JISHOU_CLI="$<TARGET_FILE:jishou>"
+    JISHOU_IMAGING_MODULE_PATH="$<TARGET_FILE:jishou_imaging>")
+  target_link_libraries(startup_bench PRIVATE ${CMAKE_DL_LIBS})
+  add_dependencies(startup_bench jishou jishou_imaging)
 endif()

@@ -2,9 +2,9 @@
 
 #include <algorithm>
 #include <cmath>
-#include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "detection/imaging_module.hpp"
 #include "library/error.hpp"
 
 namespace jishou {
@@ -56,7 +56,7 @@ std::string png_bytes(const std::vector<unsigned char>& rgb, int width, int heig
   cv::Mat bgr;
   cv::cvtColor(cv::Mat(height, width, CV_8UC3, const_cast<unsigned char*>(rgb.data())), bgr, cv::COLOR_RGB2BGR);
   std::vector<unsigned char> buf;
-  if (!cv::imencode(".png", bgr, buf, {cv::IMWRITE_PNG_COMPRESSION, kPngCompression}))
+  if (!imaging().encode_png(bgr, kPngCompression, buf))
     throw Error(ExitCode::internal, "PNG encoding failed (OpenCV imencode)");
   return std::string(buf.begin(), buf.end());
 }

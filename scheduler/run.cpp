@@ -13,6 +13,7 @@
 #include <thread>
 
 #include "engine/backend_choice.hpp"
+#include "detection/imaging_module.hpp"
 #include "engine/cloud_io.hpp"
 #include "library/atomic_file.hpp"
 #include "library/cpus.hpp"
@@ -342,6 +343,9 @@ nlohmann::ordered_json run_buildings(const RunInputs& inputs, const RunSettings&
   // The viewer's assets before any work: a run without them would end without its viewers.
   if (st.exports.viewer && !st.exports.viewer_assets)
     st.exports.viewer_assets = std::make_shared<const ViewerAssets>(load_viewer_assets());
+  // Every building's report draws PNG views (and photos need image headers): load the imaging
+  // module now, so that a broken install fails before any work rather than after it.
+  (void)imaging();
   const int threads = st.threads > 0 ? st.threads : granted_cpus();
   const fs::path ledger_dir = st.ledger_dir.empty() ? st.out : st.ledger_dir;
   if (Ledger::exists(ledger_dir) && !st.resume)

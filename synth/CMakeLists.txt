@@ -2,7 +2,6 @@
 # template shapes, synthetic buildings and complexes (`jishou synth`, photos included), registration
 # cases (`jishou bench-gen`), detector fixture weights, and the scoring of a run against truth.json.
 # Linked only by tools/, tests/ and perf/; no production room includes it.
-find_package(OpenImageIO REQUIRED)
 jishou_add_room(synth)
 target_link_libraries(jishou_synth PUBLIC jishou::detection jishou::engine jishou::library
-  PRIVATE OpenImageIO::OpenImageIO embree TBB::tbb)
+  PRIVATE embree TBB::tbb)

@@ -30,7 +30,7 @@ if(TARGET cameras_test)
 endif()
 # The detector test crafts images and reads them back with OpenCV.
 if(TARGET detector_test)
-  target_link_libraries(detector_test PRIVATE jishou::opencv)
+  target_link_libraries(detector_test PRIVATE jishou::opencv_io)
 endif()
 # The house's layering (README layout table): the tree passes, and an injected violation fails.
 add_test(NAME layering COMMAND bash ${PROJECT_SOURCE_DIR}/scripts/check_layering.sh ${PROJECT_SOURCE_DIR})

@@ -2,6 +2,7 @@
 // documented exit codes (0, 2, 65, 66, 75) come back from the situations they name.
 #include <gtest/gtest.h>
 
+#include <cstdio>
 #include <cstdlib>
 #include <filesystem>
 #include <nlohmann/json.hpp>
@@ -89,6 +90,48 @@ TEST(Cli, ExitCodes) {
   EXPECT_NE(ok.out.find("points 10"), std::string::npos);
   EXPECT_EQ(ok.out.find("info:"), std::string::npos);
   EXPECT_NE(ok.err.find("info: sample: 10 points"), std::string::npos) << ok.err;
+}
+
+// The libraries of the command output of `ldd FILE` (one name per line, e.g. "libtbb.so.12").
+std::set<std::string> linked_libraries(const std::string& file) {
+  std::set<std::string> names;
+  FILE* p = ::popen(("ldd '" + file + "' 2>&1").c_str(), "r");
+  if (!p) return names;
+  char line[4096];
+  while (std::fgets(line, sizeof line, p)) {
+    std::string s(line);
+    const std::size_t a = s.find_first_not_of(" \t");
+    const std::size_t b = s.find_first_of(" \t\n", a);
+    if (a != std::string::npos) names.insert(s.substr(a, b == std::string::npos ? std::string::npos : b - a));
+  }
+  ::pclose(p);
+  return names;
+}
+
+// Commands that read no image and run no network never load libjishou_imaging.so (issue 14:
+// startup): the CLI links none of its libraries; with the module pointed away those commands still
+// work, while one that needs images fails before writing anything, naming the module (exit 70).
+TEST(Cli, OnlyImageCommandsLoadTheImagingModule) {
+  const std::set<std::string> libs = linked_libraries(test::cli_path());
+  ASSERT_GT(libs.size(), 5u) << "ldd listed nothing";
+  for (const char* heavy : {"opencv_imgcodecs", "opencv_dnn", "OpenImageIO", "gdal", "hdf5"})
+    for (const std::string& l : libs) EXPECT_EQ(l.find(heavy), std::string::npos) << "the CLI links " << l;
+  EXPECT_LE(libs.size(), 60u) << "the CLI's startup loads too many shared libraries";
+
+  test::TempDir dir;
+  ASSERT_EQ(::setenv("JISHOU_IMAGING_MODULE", (dir / "absent" / "libjishou_imaging.so").c_str(), 1), 0);
+  test::write_bytes(dir / "p.ply", "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\n"
+                                   "property float z\nend_header\n0 0 0\n1 0 0\n0 1 0\n");
+  const auto version = test::run_cli("--version");
+  const auto info = test::run_cli("cloud info '" + (dir / "p.ply").string() + "'");
+  const auto photos = test::run_cli("synth --roof-type SH --grade 1 --photos --out '" + (dir / "s").string() + "'");
+  ::unsetenv("JISHOU_IMAGING_MODULE");
+  EXPECT_EQ(version.exit_code, 0) << version.err;
+  EXPECT_EQ(info.exit_code, 0) << info.err;
+  EXPECT_EQ(photos.exit_code, 70) << photos.err;
+  EXPECT_NE(photos.err.find("cannot load libjishou_imaging.so"), std::string::npos) << photos.err;
+  EXPECT_NE(photos.err.find((dir / "absent").string()), std::string::npos) << photos.err;
+  EXPECT_FALSE(std::filesystem::exists(dir / "s" / "scan.ply")) << "synth wrote before it knew it could finish";
 }
 
 TEST(Cli, MeshInfoReportsDroppedTriangles) {

@@ -6,6 +6,7 @@
 #include <limits>
 #include <nlohmann/json.hpp>
 
+#include "detection/imaging_module.hpp"
 #include "library/cpus.hpp"
 #include "library/atomic_file.hpp"
 #include "library/error.hpp"
@@ -46,6 +47,7 @@ void run(const SynthOptions& o) {
   s.tile_ends = !o.no_tile_ends;
   s.false_positives = o.false_positives;
   s.photos = o.photos;
+  if (s.photos) (void)imaging();  // photos are JPEGs: a broken install fails before anything is written
   s.survey = o.survey;
   s.survey_spacing = o.spacing;
   s.size_grade = o.size_grade;

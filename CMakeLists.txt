@@ -10,6 +10,15 @@ option(JISHOU_BUILD_TESTS "Build the GoogleTest suite" ON)
 option(JISHOU_BUILD_PERF "Build the benchmarks under perf/" ON)
 option(JISHOU_WERROR "Treat warnings as errors" OFF)
 option(JISHOU_FUZZ "Build only the libFuzzer targets (needs clang)" OFF)
+# Sanitizers for every target (scripts/test.sh builds the CTest suite with address,undefined);
+# every finding stops the program (no recovery), so a test that meets one fails.
+set(JISHOU_SANITIZE "" CACHE STRING "Sanitizers for every target: address,undefined or thread (empty: none)")
+if(JISHOU_SANITIZE AND NOT JISHOU_FUZZ)
+  # GCC 12 warns falsely of maybe-uninitialized std::function members (std::regex) under the sanitizers.
+  add_compile_options(-fsanitize=${JISHOU_SANITIZE} -fno-sanitize-recover=all -fno-omit-frame-pointer
+    -Wno-maybe-uninitialized)
+  add_link_options(-fsanitize=${JISHOU_SANITIZE})
+endif()
 
 set(CMAKE_CXX_STANDARD 20)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)

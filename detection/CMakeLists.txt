@@ -16,5 +16,10 @@ target_include_directories(jishou_imaging PRIVATE ${PROJECT_BINARY_DIR}/rooms/de
 find_package(OpenImageIO REQUIRED)
 target_link_libraries(jishou_imaging PRIVATE jishou::opencv_io OpenImageIO::OpenImageIO)
 jishou_warnings(jishou_imaging)
-target_compile_definitions(jishou_detection PRIVATE JISHOU_IMAGING_BUILD_PATH="$<TARGET_FILE:jishou_imaging>")
+# The handshake's build id: this build tree (a module of another build is refused).
+string(SHA256 JISHOU_IMAGING_BUILD_ID "${PROJECT_BINARY_DIR}")
+string(SUBSTRING ${JISHOU_IMAGING_BUILD_ID} 0 12 JISHOU_IMAGING_BUILD_ID)
+target_compile_definitions(jishou_imaging PRIVATE JISHOU_IMAGING_BUILD_ID="${JISHOU_IMAGING_BUILD_ID}")
+set_source_files_properties(imaging_module.cpp PROPERTIES COMPILE_DEFINITIONS
+  "JISHOU_IMAGING_BUILD_PATH=\"$<TARGET_FILE:jishou_imaging>\";JISHOU_IMAGING_BUILD_ID=\"${JISHOU_IMAGING_BUILD_ID}\"")
 add_dependencies(jishou_detection jishou_imaging)

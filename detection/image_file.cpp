@@ -19,9 +19,10 @@ void write_image_atomic(const fs::path& path, const std::vector<unsigned char>& 
   // atomically (fsync + rename) where it belongs.
   const fs::path tmp = path.parent_path() / fmt::format(".{}.{}.{}{}", path.filename().string(), ::getpid(),
                                                         counter++, path.extension().string());
+  const ImagingModule& im = imaging();
   fs::create_directories(path.parent_path());
   std::string err;
-  if (!imaging().write_rgb(tmp.string(), rgb.data(), width, height, settings.compression, settings.software, err)) {
+  if (!im.write_rgb(tmp.string(), rgb.data(), width, height, settings.compression, settings.software, err)) {
     std::error_code ec;
     fs::remove(tmp, ec);
     throw TemporaryFailure(fmt::format("{}: writing the image failed: {}", path.string(), err));

@@ -2,7 +2,8 @@
 // imgcodecs and dnn, OpenImageIO: about 250 shared libraries) and is loaded on first use, so that
 // the commands that read no image and run no network start without them (issue 14, item 14).
 // Exceptions from the libraries (cv::Exception, std::exception) pass through unchanged: callers
-// guard them as before. Both sides are built together; `kImagingApi` guards a stale module.
+// guard them as before. A handshake (API number, OpenCV version, build id) refuses a module of
+// another build before any of its functions is called.
 #pragma once
 #include <memory>
 #include <string>
@@ -14,26 +15,26 @@ class Mat;
 
 namespace jishou {
 
-inline constexpr int kImagingApi = 1;  // bumped with every change of ImagingModule's layout
+inline constexpr int kImagingApi = 2;  // bumped with every change of ImagingNet's or ImagingModule's layout
 
 // A network read by OpenCV dnn, on its CPU backend.
 class ImagingNet {
  public:
   virtual ~ImagingNet() = default;
-  virtual std::vector<std::string> out_names() = 0;
-  // One forward pass on an 8-bit BGR image of the network's input size (scaled to [0, 1], RGB).
+  // One forward pass over all unconnected outputs, on an 8-bit BGR image of the network's input
+  // size (converted inside to an RGB float blob in [0, 1]).
   virtual std::vector<cv::Mat> forward(const cv::Mat& bgr8) = 0;
 };
 
-// What the module offers; one instance lives in the module.
+// What the module offers; one instance lives in the module for the process's life.
 class ImagingModule {
  public:
-  virtual int api() const = 0;
   // The file as 8-bit BGR, read as COLMAP does (cv::IMREAD_COLOR | cv::IMREAD_IGNORE_ORIENTATION:
   // EXIF rotation not applied); an empty Mat when OpenCV cannot decode it.
   virtual cv::Mat read_bgr(const std::string& path) const = 0;
   // cv::imencode(".png") of an 8-bit BGR image at zlib `compression` (0–9); false on failure.
   virtual bool encode_png(const cv::Mat& bgr8, int compression, std::vector<unsigned char>& out) const = 0;
+  // A Darknet cfg + weights / an ONNX file read by OpenCV dnn (cv::Exception when it cannot).
   virtual std::unique_ptr<ImagingNet> read_darknet(const std::string& cfg, const std::string& weights) const = 0;
   virtual std::unique_ptr<ImagingNet> read_onnx(const std::string& onnx) const = 0;
   // The stored pixel grid of an image file (OpenImageIO header, EXIF orientation not applied);
@@ -48,9 +49,15 @@ class ImagingModule {
   ~ImagingModule() = default;
 };
 
-// The module, loaded once (thread-safe) from $JISHOU_IMAGING_MODULE, else next to the running
-// executable, else the build tree. Error (exit 70) naming every place tried and dlerror's reason
-// when it cannot be loaded or is of another API.
+// The handshake both sides compute from their own CV_VERSION and build id: "api=N opencv=X.Y.Z build=ID".
+inline std::string imaging_handshake_of(const char* opencv_version, const char* build_id) {
+  return "api=" + std::to_string(kImagingApi) + " opencv=" + opencv_version + " build=" + build_id;
+}
+
+// The module, loaded once (thread-safe) from $JISHOU_IMAGING_MODULE when set (the only place
+// then), else next to the running executable, else the build tree. Error (exit 70) naming the
+// places tried and why when none loads; a module that is there but fails to load or to shake
+// hands stops the search (never another module silently).
 const ImagingModule& imaging();
 
 }  // namespace jishou

@@ -1,8 +1,9 @@
 // Start-up of the jishou CLI (issue 14, item 14): the median wall time of commands that read no
 // image — `jishou --version` and `jishou cloud info` on a 3-point PLY — against, measured in the
-// same run, a process that only starts (/bin/true, the floor) and one that only loads the imaging
-// module (this benchmark re-run with --load-module: the ~250 libraries every command loaded when
-// the CLI linked OpenCV imgcodecs/dnn and OpenImageIO). Goal: ≤ 0.1 s for the commands.
+// same run, a process that only starts (/bin/true, the floor) and this benchmark re-run with
+// --load-module (its own start-up, as light as the CLI's, plus loading the imaging module: the
+// ~250 libraries every command loaded when the CLI linked OpenCV imgcodecs/dnn and OpenImageIO,
+// i.e. the old cost). Goal: ≤ 0.1 s for the commands.
 #include <dlfcn.h>
 #include <fcntl.h>
 #include <spawn.h>
@@ -78,7 +79,7 @@ int main(int argc, char** argv) {
   }
   std::printf("median of %d runs each\n", kRepeats);
   std::printf("  /bin/true (process start, the floor)        %.4f s\n", floor);
-  std::printf("  load the imaging module only (the old cost)  %.4f s\n", module);
+  std::printf("  start + load the imaging module (old cost)   %.4f s\n", module);
   std::printf("  jishou --version                             %.4f s  = %.2f x the module load, %.1f x the floor\n",
               version, version / module, version / floor);
   std::printf("  jishou cloud info (3 points)                 %.4f s  = %.2f x the module load, %.1f x the floor\n", info,

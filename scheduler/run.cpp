@@ -343,14 +343,14 @@ nlohmann::ordered_json run_buildings(const RunInputs& inputs, const RunSettings&
   // The viewer's assets before any work: a run without them would end without its viewers.
   if (st.exports.viewer && !st.exports.viewer_assets)
     st.exports.viewer_assets = std::make_shared<const ViewerAssets>(load_viewer_assets());
-  // Every building's report draws PNG views (and photos need image headers): load the imaging
-  // module now, so that a broken install fails before any work rather than after it.
-  (void)imaging();
   const int threads = st.threads > 0 ? st.threads : granted_cpus();
   const fs::path ledger_dir = st.ledger_dir.empty() ? st.out : st.ledger_dir;
   if (Ledger::exists(ledger_dir) && !st.resume)
     throw UsageError(fmt::format("{} already holds a run ledger ({}); give --resume to continue it, or a new --out",
                                  st.out.string(), kLedgerFile));
+  // The report's views and the preview are PNGs: load the imaging module now, so that a broken
+  // install fails before any work rather than after it.
+  if (st.preview || st.exports.report) (void)imaging();
   const Library lib = load_library(st.library);
   refuse_broken_library(lib);
   const std::unique_ptr<ComputeBackend> backend = make_backend(st.backend);

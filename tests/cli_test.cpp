@@ -1,11 +1,12 @@
 // The jishou CLI as a whole: every (sub)command's --help explains it with a real example, and the
-// documented exit codes (0, 2, 65, 66, 75) come back from the situations they name.
+// documented exit codes (0, 2, 65, 66, 70, 73, 75) come back from the situations they name.
 #include <gtest/gtest.h>
 
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
 #include <nlohmann/json.hpp>
+#include <map>
 #include <regex>
 #include <set>
 #include <string>
@@ -92,9 +93,9 @@ TEST(Cli, ExitCodes) {
   EXPECT_NE(ok.err.find("info: sample: 10 points"), std::string::npos) << ok.err;
 }
 
-// The libraries of the command output of `ldd FILE` (one name per line, e.g. "libtbb.so.12").
-std::set<std::string> linked_libraries(const std::string& file) {
-  std::set<std::string> names;
+// The libraries `ldd FILE` lists: name (e.g. "libtbb.so.12") → the path it resolves to (may be empty).
+std::map<std::string, std::string> linked_libraries(const std::string& file) {
+  std::map<std::string, std::string> names;
   FILE* p = ::popen(("ldd '" + file + "' 2>&1").c_str(), "r");
   if (!p) return names;
   char line[4096];
@@ -102,7 +103,11 @@ std::set<std::string> linked_libraries(const std::string& file) {
     std::string s(line);
     const std::size_t a = s.find_first_not_of(" \t");
     const std::size_t b = s.find_first_of(" \t\n", a);
-    if (a != std::string::npos) names.insert(s.substr(a, b == std::string::npos ? std::string::npos : b - a));
+    if (a == std::string::npos) continue;
+    const std::string name = s.substr(a, b == std::string::npos ? std::string::npos : b - a);
+    const std::size_t arrow = s.find("=> ");
+    const std::size_t end = arrow == std::string::npos ? arrow : s.find(' ', arrow + 3);
+    names[name] = arrow == std::string::npos ? "" : s.substr(arrow + 3, end - arrow - 3);
   }
   ::pclose(p);
   return names;
@@ -112,26 +117,38 @@ std::set<std::string> linked_libraries(const std::string& file) {
 // startup): the CLI links none of its libraries; with the module pointed away those commands still
 // work, while one that needs images fails before writing anything, naming the module (exit 70).
 TEST(Cli, OnlyImageCommandsLoadTheImagingModule) {
-  const std::set<std::string> libs = linked_libraries(test::cli_path());
+  const std::map<std::string, std::string> libs = linked_libraries(test::cli_path());
   ASSERT_GT(libs.size(), 5u) << "ldd listed nothing";
   for (const char* heavy : {"opencv_imgcodecs", "opencv_dnn", "OpenImageIO", "gdal", "hdf5"})
-    for (const std::string& l : libs) EXPECT_EQ(l.find(heavy), std::string::npos) << "the CLI links " << l;
-  EXPECT_LE(libs.size(), 60u) << "the CLI's startup loads too many shared libraries";
+    for (const auto& [l, path] : libs) EXPECT_EQ(l.find(heavy), std::string::npos) << "the CLI links " << l;
+  EXPECT_LE(libs.size(), 60u) << "the CLI's start-up loads too many shared libraries (31 on Debian 12)";
 
   test::TempDir dir;
+  const char* before = std::getenv("JISHOU_IMAGING_MODULE");
+  const std::string kept = before ? before : "";
   ASSERT_EQ(::setenv("JISHOU_IMAGING_MODULE", (dir / "absent" / "libjishou_imaging.so").c_str(), 1), 0);
   test::write_bytes(dir / "p.ply", "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\n"
                                    "property float z\nend_header\n0 0 0\n1 0 0\n0 1 0\n");
   const auto version = test::run_cli("--version");
   const auto info = test::run_cli("cloud info '" + (dir / "p.ply").string() + "'");
   const auto photos = test::run_cli("synth --roof-type SH --grade 1 --photos --out '" + (dir / "s").string() + "'");
-  ::unsetenv("JISHOU_IMAGING_MODULE");
+  // A library that is there but not a jishou imaging module is refused, not used.
+  std::string other;
+  for (const auto& [l, path] : libs)
+    if (l.rfind("libtbb.so", 0) == 0) other = path;
+  ASSERT_FALSE(other.empty()) << "the CLI links no libtbb";
+  ASSERT_EQ(::setenv("JISHOU_IMAGING_MODULE", other.c_str(), 1), 0);
+  const auto stranger = test::run_cli("synth --roof-type SH --grade 1 --photos --out '" + (dir / "t").string() + "'");
+  if (kept.empty()) ::unsetenv("JISHOU_IMAGING_MODULE");
+  else ::setenv("JISHOU_IMAGING_MODULE", kept.c_str(), 1);
   EXPECT_EQ(version.exit_code, 0) << version.err;
   EXPECT_EQ(info.exit_code, 0) << info.err;
   EXPECT_EQ(photos.exit_code, 70) << photos.err;
   EXPECT_NE(photos.err.find("cannot load libjishou_imaging.so"), std::string::npos) << photos.err;
   EXPECT_NE(photos.err.find((dir / "absent").string()), std::string::npos) << photos.err;
   EXPECT_FALSE(std::filesystem::exists(dir / "s" / "scan.ply")) << "synth wrote before it knew it could finish";
+  EXPECT_EQ(stranger.exit_code, 70) << stranger.err;
+  EXPECT_NE(stranger.err.find("not a jishou imaging module"), std::string::npos) << stranger.err;
 }
 
 TEST(Cli, MeshInfoReportsDroppedTriangles) {

@@ -8,6 +8,7 @@
 #include <nlohmann/json.hpp>
 
 #include "synth/truth_scoring.hpp"
+#include "detection/imaging_module.hpp"
 #include "engine/bench_case.hpp"
 #include "synth/case_generator.hpp"
 #include "engine/cloud_io.hpp"
@@ -37,6 +38,7 @@ struct DemoOptions {
 
 void run_demo(const DemoOptions& o) {
   const fs::path out = o.out;
+  if (!o.single) (void)imaging();  // the building run's report and preview: a broken install fails before writing
   // Arguments before any file is written: the code must be one of the starter library's (its
   // cached copy answers without writing OUT).
   if (!fs::exists(out / "library" / "catalogue.json") && !starter_library().find(o.code))

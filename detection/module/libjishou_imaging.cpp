@@ -18,7 +18,6 @@ class DnnNet final : public ImagingNet {
     net_.setPreferableTarget(cv::dnn::DNN_TARGET_CPU);
     out_names_ = net_.getUnconnectedOutLayersNames();
   }
-  std::vector<std::string> out_names() override { return out_names_; }
   std::vector<cv::Mat> forward(const cv::Mat& bgr8) override {
     net_.setInput(cv::dnn::blobFromImage(bgr8, 1.0 / 255.0, cv::Size(), cv::Scalar(), true, false, CV_32F));
     std::vector<cv::Mat> outs;
@@ -33,7 +32,6 @@ class DnnNet final : public ImagingNet {
 
 class Module final : public ImagingModule {
  public:
-  int api() const override { return kImagingApi; }
   cv::Mat read_bgr(const std::string& path) const override {
     return cv::imread(path, cv::IMREAD_COLOR | cv::IMREAD_IGNORE_ORIENTATION);
   }
@@ -77,6 +75,12 @@ class Module final : public ImagingModule {
 
 }  // namespace
 }  // namespace jishou
+
+// The handshake is plain C: it is called before anything whose layout could differ.
+extern "C" __attribute__((visibility("default"))) const char* jishou_imaging_handshake() {
+  static const std::string h = jishou::imaging_handshake_of(CV_VERSION, JISHOU_IMAGING_BUILD_ID);
+  return h.c_str();
+}
 
 extern "C" __attribute__((visibility("default"))) const jishou::ImagingModule* jishou_imaging_module() {
   static const jishou::Module module;

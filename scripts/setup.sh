@@ -12,7 +12,7 @@ PKGS=(
   libnanoflann-dev nlohmann-json3-dev libcli11-dev libfmt-dev libtomlplusplus-dev
   libsqlite3-dev sqlite3 libtinygltf-dev libtinyobjloader-dev libssl-dev
   libgtest-dev libgmock-dev googletest libbenchmark-dev
-  clang libclang-rt-14-dev universal-ctags
+  clang libclang-rt-14-dev lld universal-ctags
   slurm-wlm munge
   chromium-headless-shell
 )

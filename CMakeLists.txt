@@ -14,9 +14,11 @@ option(JISHOU_FUZZ "Build only the libFuzzer targets (needs clang)" OFF)
 # every finding stops the program (no recovery), so a test that meets one fails.
 set(JISHOU_SANITIZE "" CACHE STRING "Sanitizers for every target: address,undefined or thread (empty: none)")
 if(JISHOU_SANITIZE AND NOT JISHOU_FUZZ)
-  # GCC 12 warns falsely of maybe-uninitialized std::function members (std::regex) under the sanitizers.
-  add_compile_options(-fsanitize=${JISHOU_SANITIZE} -fno-sanitize-recover=all -fno-omit-frame-pointer
-    -Wno-maybe-uninitialized)
+  add_compile_options(-fsanitize=${JISHOU_SANITIZE} -fno-sanitize-recover=all -fno-omit-frame-pointer)
+  if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
+    # GCC 12 warns falsely of maybe-uninitialized std::function members (std::regex) under the sanitizers.
+    add_compile_options(-Wno-maybe-uninitialized)
+  endif()
   add_link_options(-fsanitize=${JISHOU_SANITIZE})
 endif()
 
@@ -26,9 +28,15 @@ set(CMAKE_CXX_EXTENSIONS OFF)
 set(CMAKE_POSITION_INDEPENDENT_CODE ON)
 set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
 
-# Per-target warnings: every jishou target calls this.
+# Per-target warnings: every jishou target calls this (GCC's -Wshadow=local is clang's
+# -Wshadow-uncaptured-local: a local that hides another local).
+if(CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
+  set(JISHOU_SHADOW_WARNING -Wshadow-uncaptured-local)
+else()
+  set(JISHOU_SHADOW_WARNING -Wshadow=local)
+endif()
 function(jishou_warnings target)
-  target_compile_options(${target} PRIVATE -Wall -Wextra -Wpedantic -Wshadow=local
+  target_compile_options(${target} PRIVATE -Wall -Wextra -Wpedantic ${JISHOU_SHADOW_WARNING}
     -Wno-unknown-pragmas $<$<BOOL:${JISHOU_WERROR}>:-Werror>)
 endfunction()
 

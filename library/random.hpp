@@ -1,6 +1,7 @@
 // Counter-based random numbers: value = hash(seed, stream, counter). Any thread can draw the
 // i-th number of stream s without shared state, so results are identical at any thread count.
 #pragma once
+#include <array>
 #include <cstdint>
 
 namespace jishou {
@@ -34,5 +35,17 @@ class CounterRng {
   std::uint64_t key_;
   std::uint64_t counter_ = 0;
 };
+
+// Three values of `draw()` as {x, y, z}, drawn z first. C++ leaves the order of a call's
+// arguments unspecified (GCC takes them right to left, clang left to right), so
+// `Vector3d(r.uniform(), r.uniform(), r.uniform())` made different data on each compiler; this is
+// that call's GCC order, kept so that the data stay what they were, now on every compiler.
+template <class Draw>
+std::array<double, 3> draw_zyx(Draw&& draw) {
+  const double z = draw();
+  const double y = draw();
+  const double x = draw();
+  return {x, y, z};
+}
 
 }  // namespace jishou

@@ -10,7 +10,7 @@ namespace {
 std::vector<Eigen::Vector3f> cloud(std::size_t n, std::uint64_t seed) {
   jishou::CounterRng rng(seed, 0);
   std::vector<Eigen::Vector3f> p(n);
-  for (auto& v : p) v = Eigen::Vector3f(float(rng.uniform()), float(rng.uniform()), float(rng.uniform()));
+  for (auto& v : p) v = Eigen::Vector3d(jishou::draw_zyx([&] { return rng.uniform(); }).data()).cast<float>();
   return p;
 }
 

@@ -93,10 +93,11 @@ struct ScoreSetup {
     std::vector<Similarity> out;
     for (std::size_t h = 0; h < n; ++h) {
       CounterRng r(3, h);
-      const Eigen::Vector3d axis = Eigen::Vector3d(r.normal(), r.normal(), r.normal()).normalized();
-      out.push_back(Similarity::from_rotation_scale(Eigen::AngleAxisd(3 * r.uniform(), axis).toRotationMatrix(),
-                                                    0.9 + 0.2 * r.uniform(),
-                                                    0.3 * Eigen::Vector3d(r.normal(), r.normal(), r.normal())));
+      const Eigen::Vector3d axis = Eigen::Vector3d(draw_zyx([&] { return r.normal(); }).data()).normalized();
+      // The shift, the scale, then the angle (draw_zyx: the order GCC took these arguments in).
+      const Eigen::Vector3d shift = 0.3 * Eigen::Vector3d(draw_zyx([&] { return r.normal(); }).data());
+      const double scale = 0.9 + 0.2 * r.uniform();
+      out.push_back(Similarity::from_rotation_scale(Eigen::AngleAxisd(3 * r.uniform(), axis).toRotationMatrix(), scale, shift));
     }
     return out;
   }

@@ -27,7 +27,7 @@ struct BenchFile {
     file_double = dir / "cloud_double.ply";
     std::vector<Eigen::Vector3d> pts(kPoints);
     jishou::CounterRng rng(7, 0);
-    for (auto& p : pts) p = Eigen::Vector3d(50 * rng.uniform(), 50 * rng.uniform(), 20 * rng.uniform());
+    for (auto& p : pts) p = Eigen::Vector3d(jishou::draw_zyx([&] { return rng.uniform(); }).data()).cwiseProduct(Eigen::Vector3d(50, 50, 20));
     jishou::write_ply(file_float, pts, {}, {});
     for (auto& p : pts) p += Eigen::Vector3d(500000, 4400000, 50);  // survey coordinates need double
     jishou::PlyWriteSettings s;

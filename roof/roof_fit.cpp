@@ -447,8 +447,9 @@ RoofFit fit_roof(const Cloud& cloud, const RoofFitSettings& st) {
   const auto& scored = fitted.scored;
   fit.top_points = uvz.size();
   for (const auto& [sc, i] : scored) {
-    const bool seen = std::any_of(fit.types.begin(), fit.types.end(), [&](const RoofTypeFit& t) { return t.roof_type == cands[i].model.roof_type; });
-    if (!seen) fit.types.push_back({cands[i].model.roof_type, sc.criterion, sc.rms, int(cands[i].params.size())});
+    const Candidate& c = cands[i];
+    const bool seen = std::any_of(fit.types.begin(), fit.types.end(), [&](const RoofTypeFit& t) { return t.roof_type == c.model.roof_type; });
+    if (!seen) fit.types.push_back({c.model.roof_type, sc.criterion, sc.rms, int(c.params.size())});
   }
   std::size_t chosen = scored.front().second;
   if (!st.roof_type.empty()) {

@@ -194,10 +194,13 @@ BenchCase generate_case(const Mesh& mesh_in, const CaseSpec& spec) {
     bhi = bhi.cwiseMax(p);
   }
   for (std::size_t i = 0; i < n_out; ++i)
-    hits.push_back(blo + (bhi - blo).cwiseProduct(Eigen::Vector3d(rng.uniform(), rng.uniform(), rng.uniform())));
+    hits.push_back(blo + (bhi - blo).cwiseProduct(Eigen::Vector3d(draw_zyx([&] { return rng.uniform(); }).data())));
   for (std::size_t i = 0; i + 1 < hits.size(); ++i) std::swap(hits[i], hits[i + rng.below(hits.size() - i)]);
-  const Eigen::Vector3d offset = spec.offset ? Eigen::Vector3d(500000 + 1000 * rng.uniform(), 4400000 + 1000 * rng.uniform(), 50)
-                                             : Eigen::Vector3d::Zero();
+  Eigen::Vector3d offset = Eigen::Vector3d::Zero();
+  if (spec.offset) {  // north drawn before east (draw_zyx)
+    const double north = 4400000 + 1000 * rng.uniform();
+    offset = Eigen::Vector3d(500000 + 1000 * rng.uniform(), north, 50);
+  }
   c.scan.origin = offset;
   for (const auto& p : hits) c.scan.points.push_back(p.cast<float>());
   Eigen::Matrix4d T = Eigen::Matrix4d::Identity();

@@ -56,10 +56,11 @@ std::vector<RangeScanCase> bunny_range_cases(const std::filesystem::path& dir) {
       Eigen::Vector3d s = Eigen::Vector3d::Ones();
       if (aniso)
         for (int j = 0; j < 3; ++j) s(j) = 1 + kAnisoHalfRange * (2 * rng.uniform() - 1);
-      const Eigen::Matrix3d Q =
-          Eigen::AngleAxisd(2 * M_PI * rng.uniform(), Eigen::Vector3d(rng.normal(), rng.normal(), rng.normal()).normalized())
-              .toRotationMatrix();
-      const Eigen::Vector3d u(rng.uniform() * 10, rng.uniform() * 10, rng.uniform() * 2);
+      // The axis before the angle, each triple z first (draw_zyx).
+      const Eigen::Vector3d axis = Eigen::Vector3d(draw_zyx([&] { return rng.normal(); }).data()).normalized();
+      const Eigen::Matrix3d Q = Eigen::AngleAxisd(2 * M_PI * rng.uniform(), axis).toRotationMatrix();
+      const auto d = draw_zyx([&] { return rng.uniform(); });
+      const Eigen::Vector3d u(d[0] * 10, d[1] * 10, d[2] * 2);
       const Eigen::Matrix4d M = T_scan_model, Mi = M.inverse();
       Eigen::Matrix4d A = Eigen::Matrix4d::Identity();
       A.topLeftCorner<3, 3>() = c * Q;

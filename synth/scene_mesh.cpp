@@ -41,7 +41,7 @@ void add_tiled_triangle(SceneMesh& s, const Vector3d& a, const Vector3d& b, cons
 
 Vector3d uniform_in_ball(CounterRng& rng) {
   for (;;) {
-    const Vector3d v(2 * rng.uniform() - 1, 2 * rng.uniform() - 1, 2 * rng.uniform() - 1);
+    const Vector3d v(draw_zyx([&] { return 2 * rng.uniform() - 1; }).data());
     if (v.squaredNorm() <= 1) return v;
   }
 }

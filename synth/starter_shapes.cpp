@@ -12,6 +12,11 @@ constexpr double kPi = std::numbers::pi;
 
 double U(CounterRng& r, double a, double b) { return a + (b - a) * r.uniform(); }
 double side(CounterRng& r) { return r.uniform() < 0.5 ? -1.0 : 1.0; }
+// A side, then a magnitude in [a, b) (drawn in that order).
+double signed_U(CounterRng& r, double a, double b) {
+  const double s = side(r);
+  return s * U(r, a, b);
+}
 
 // Places part `p` (built about its own origin) scaled by s, rotated by R, at t.
 Part placed(Part p, double s, const M3& R, const V3& t) {
@@ -192,7 +197,7 @@ Part seated_quadruped(const QuadStyle& q, CounterRng& rng) {
   Part p;
   p.append(ridge_plinth(0.7, 0.17));
   const double z0 = 0.24;
-  const double yaw = side(rng) * U(rng, 0.25, 0.6);
+  const double yaw = signed_U(rng, 0.25, 0.6);
   const double pitch = U(rng, -0.15, 0.2);
   const int raised = rng.uniform() < 0.75 ? (rng.uniform() < 0.5 ? -1 : 1) : 0;  // side of a raised paw
   const double tail_side = side(rng);
@@ -295,7 +300,8 @@ Part immortal(CounterRng& rng) {
   Part p;
   p.append(ridge_plinth(0.7, 0.17));
   const double z0 = 0.24;
-  p.append(ellipsoid(V3(0, 0, z0 + 0.12), V3(0.22 * U(rng, 0.85, 1.15), 0.12 * U(rng, 0.85, 1.15), 0.11 * U(rng, 0.85, 1.15)), 12, 24));  // hen body
+  const auto body = draw_zyx([&] { return U(rng, 0.85, 1.15); });
+  p.append(ellipsoid(V3(0, 0, z0 + 0.12), V3(0.22 * body[0], 0.12 * body[1], 0.11 * body[2]), 12, 24));  // hen body
   const double hs = side(rng);
   const V3 hen_head(0.24, hs * 0.04, z0 + 0.2);
   p.append(taper({V3(0.14, 0, z0 + 0.12), V3(0.2, hs * 0.02, z0 + 0.17), hen_head}, 0.05, 0.04, 8, 14));
@@ -311,9 +317,11 @@ Part immortal(CounterRng& rng) {
   for (double s : {-1.0, 1.0})
     p.append(placed(fin(V3(0.13, 0.015, 0.06), 6, 0.06), 1.0, rot_z(s * 0.15) * rot_y(0.2), V3(-0.02, s * 0.12, z0 + 0.13)));
   // Rider: robe, torso, head, hat with side flaps.
-  p.append(rod(V3(-0.02, 0, z0 + 0.2), V3(-0.02 + U(rng, -0.03, 0.03), 0, z0 + 0.48), 0.13 * U(rng, 0.85, 1.15), 0.07, 24, 8));
-  const double turn = side(rng) * U(rng, 0.25, 0.55);
-  const V3 head(U(rng, -0.02, 0.02), 0, z0 + U(rng, 0.57, 0.63));
+  const double robe = 0.13 * U(rng, 0.85, 1.15);  // before the lean (draw_zyx)
+  p.append(rod(V3(-0.02, 0, z0 + 0.2), V3(-0.02 + U(rng, -0.03, 0.03), 0, z0 + 0.48), robe, 0.07, 24, 8));
+  const double turn = signed_U(rng, 0.25, 0.55);
+  const double head_z = z0 + U(rng, 0.57, 0.63);  // before x (draw_zyx)
+  const V3 head(U(rng, -0.02, 0.02), 0, head_z);
   p.append(ellipsoid(head, V3(0.065, 0.06, 0.075) * U(rng, 0.9, 1.1), 12, 24));
   p.append(ellipsoid(head + rot_z(turn) * V3(0.06, 0, -0.01), V3(0.02, 0.015, 0.02), 6, 10));  // nose
   p.append(placed(sq(V3(0.06, 0.07, 0.035), 0.3, 0.3, 8, 20), 1.0, rot_z(turn), head + V3(0, 0, 0.08)));
@@ -341,7 +349,7 @@ Part phoenix(CounterRng& rng) {
     p.append(placed(fin(V3(0.18, 0.02, 0.08), 9, 0.07), 1.0, rot_z(s * 0.1) * rot_y(-0.5 - 0.2 * s),
                     V3(-0.04, s * 0.12, z0 + 0.24)));
   }
-  const double turn = side(rng) * U(rng, 0.3, 0.6);
+  const double turn = signed_U(rng, 0.3, 0.6);
   const V3 head(0.1, 0.04 * turn, z0 + 0.62);
   p.append(taper({V3(0.08, 0, z0 + 0.3), V3(U(rng, 0.1, 0.18), 0, z0 + 0.42), V3(0.06, 0.02 * turn, z0 + 0.52), head}, 0.06, 0.035, 16, 16));
   p.append(ellipsoid(head, V3(0.06, 0.045, 0.05), 10, 20));
@@ -380,7 +388,7 @@ Part xing_shi(CounterRng& rng) {
   h.ears = HeadStyle::round;
   h.jaw_open = 0.15;
   h.bumpy = true;
-  const double yaw = side(rng) * U(rng, 0.25, 0.5);
+  const double yaw = signed_U(rng, 0.25, 0.5);
   p.append(placed(beast_head(h, rng), 0.16, rot_z(yaw), V3(0.03, 0, z0 + 0.7)));
   for (double s : {-1.0, 1.0}) {
     const double spread = s > 0 ? U(rng, 0.3, 0.45) : U(rng, 0.6, 0.85);
@@ -471,8 +479,9 @@ Part chui_shou(int variant, CounterRng& rng) {
   h.whiskers = variant % 3 != 1;
   h.beard = variant % 3 == 2;
   h.ears = (variant / 4) % 2 ? HeadStyle::round : HeadStyle::pointed;
-  const double yaw = side(rng) * U(rng, 0.2, 0.45);
-  p.append(placed(beast_head(h, rng), U(rng, 0.42, 0.5), rot_z(yaw) * rot_y(-U(rng, 0.0, 0.2)), V3(0.15, 0, 0.78)));
+  const double yaw = signed_U(rng, 0.2, 0.45);
+  const double tilt = U(rng, 0.0, 0.2), head_size = U(rng, 0.42, 0.5);  // then the head (draw_zyx)
+  p.append(placed(beast_head(h, rng), head_size, rot_z(yaw) * rot_y(-tilt), V3(0.15, 0, 0.78)));
   const double fs = side(rng);
   const Section star = star_section(20, 6, 0.3);
   const int flames = 3 + variant % 3;
@@ -501,8 +510,8 @@ Part tao_shou(int variant, CounterRng& rng) {
   h.whiskers = variant % 3 == 1;
   h.bumpy = variant % 3 == 2;
   h.ears = HeadStyle::pointed;
-  const double yaw = side(rng) * U(rng, 0.12, 0.3);
-  const double roll = side(rng) * U(rng, 0.1, 0.25);
+  const double yaw = signed_U(rng, 0.12, 0.3);
+  const double roll = signed_U(rng, 0.1, 0.25);
   p.append(placed(beast_head(h, rng), 0.55, rot_z(yaw) * rot_x(roll), V3(0.22, 0, 0.02)));
   return p;
 }
@@ -520,7 +529,8 @@ Part wen_shou(int variant, CounterRng& rng) {
   h.horns = variant % 3 == 0 ? HeadStyle::antlers : HeadStyle::none;
   h.bumpy = variant % 3 == 1;
   h.ears = HeadStyle::pointed;
-  p.append(placed(beast_head(h, rng), U(rng, 0.36, 0.44), rot_z(kPi + side(rng) * U(rng, 0.08, 0.2)), V3(-0.08, 0, 0.45)));
+  const double look = signed_U(rng, 0.08, 0.2), head_size = U(rng, 0.36, 0.44);  // then the head (draw_zyx)
+  p.append(placed(beast_head(h, rng), head_size, rot_z(kPi + look), V3(-0.08, 0, 0.45)));
   const double lean = U(rng, -0.05, 0.08);
   const V3 b0(0.1, 0, 0.5), b1(0.14 + lean, 0, 0.8), b2(0.05 + lean, 0, 1.1);
   const Section scales = star_section(32, 8 + variant % 4, 0.08);
@@ -581,7 +591,8 @@ void relief(Part& p, int motif, double x0, double radius, CounterRng& rng) {
       h.snout_len = 0.7;
       h.ears = HeadStyle::round;
       h.jaw_open = 0.2;
-      p.append(placed(beast_head(h, rng), 0.6 * r, rot_z(side(rng) * 0.45), V3(x0, 0, 0)));
+      const double look = side(rng);  // then the head (draw_zyx)
+      p.append(placed(beast_head(h, rng), 0.6 * r, rot_z(look * 0.45), V3(x0, 0, 0)));
       break;
     }
     case 4:  // S scroll (two opposite spirals)
@@ -699,7 +710,7 @@ Part bao_ding(int variant, CounterRng& rng) {
       break;
   }
   // Flame jewel on top, leaning to one side.
-  const double lean = side(rng) * U(rng, 0.04, 0.09);
+  const double lean = signed_U(rng, 0.04, 0.09);
   p.append(taper({V3(0, 0, z), V3(lean * 0.5, 0.3 * lean, z + 0.12), V3(lean, 0.5 * lean, z + 0.26)}, 0.07, 0.005, 14, 20));
   // Helical ribbon around the stem (a right-handed helix has no mirror image of itself).
   std::vector<V3> helix;
@@ -737,7 +748,8 @@ Part bei_shou(int variant, CounterRng& rng) {
   h.horns = variant % 2 ? HeadStyle::none : HeadStyle::single;
   h.mane = variant % 2 == 1;
   h.jaw_open = 0.15;
-  p.append(placed(beast_head(h, rng), 0.3, rot_z(side(rng) * U(rng, 0.6, 1.0)), V3(0.05, 0, 0.28)));
+  const double look = signed_U(rng, 0.6, 1.0);  // then the head (draw_zyx)
+  p.append(placed(beast_head(h, rng), 0.3, rot_z(look), V3(0.05, 0, 0.28)));
   return p;
 }
 

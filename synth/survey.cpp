@@ -161,7 +161,7 @@ Cloud survey_scene(const Mesh& scene, const std::string& name, const SiteBox& si
   std::vector<Vector3d> station_offset;
   CounterRng noise(st.seed, 0xA015E);
   for (int k = 0; k < st.ground_stations; ++k)
-    station_offset.push_back(st.station_misregistration / std::sqrt(3.0) * Vector3d(noise.normal(), noise.normal(), noise.normal()));
+    station_offset.push_back(st.station_misregistration / std::sqrt(3.0) * Vector3d(draw_zyx([&] { return noise.normal(); }).data()));
   Cloud cloud;
   cloud.origin = origin;
   for (std::size_t i = 0; i < batch.rays.size(); ++i) {
@@ -170,7 +170,7 @@ Cloud survey_scene(const Mesh& scene, const std::string& name, const SiteBox& si
     const Vector3d dir = r.direction.cast<double>(), u = dir.normalized();
     Vector3d p = r.origin.cast<double>() + double(hits[i].t) * dir;
     if (st.kind == SurveyKind::close) {
-      p += 0.003 * Vector3d(noise.normal(), noise.normal(), noise.normal());
+      p += 0.003 * Vector3d(draw_zyx([&] { return noise.normal(); }).data());
     } else {
       const double range = double(hits[i].t) * dir.norm();
       const double cos_in = std::abs(double(hits[i].normal.cast<double>().dot(u)));

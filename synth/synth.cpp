@@ -352,7 +352,9 @@ Eigen::Matrix3d rot_z(double yaw) { return Eigen::AngleAxisd(yaw, Vector3d::Unit
 // the width and thickness ±2 % against the height (inside the proportion rules).
 Vector3d vary_size(double S, CounterRng& rng) {
   const double c = S * (0.98 + 0.04 * rng.uniform());
-  return Vector3d(c * (0.98 + 0.04 * rng.uniform()), c * (0.98 + 0.04 * rng.uniform()), c);
+  const double y = 0.98 + 0.04 * rng.uniform();  // y before x (draw_zyx)
+  const double x = 0.98 + 0.04 * rng.uniform();
+  return Vector3d(c * x, c * y, c);
 }
 
 // Settling: a tilt of 0.1–0.8° about a random horizontal axis.
@@ -438,7 +440,8 @@ std::vector<Placed> place_components(const Library& lib, TemplateCache& cache, c
   auto place = [&](const Entry& e, const Eigen::Matrix3d& R, const Vector3d& base, bool eave, const Vector3d& outward,
                    const Vector3d& anchor) {
     Eigen::Matrix4d T = Eigen::Matrix4d::Identity();
-    T.topLeftCorner<3, 3>() = settle(rng) * R * vary_size(S, rng).asDiagonal();
+    const Vector3d size = vary_size(S, rng);  // before the settle (draw_zyx)
+    T.topLeftCorner<3, 3>() = settle(rng) * R * size.asDiagonal();
     T.topRightCorner<3, 1>() = base;
     Placed p{&e, T, Vector3d::Zero(), Vector3d::Zero(), 0.0, eave, outward, anchor};
     p.face_begin = std::uint32_t(scene.mesh.faces.size());
@@ -555,7 +558,8 @@ void add_vegetation(SceneMesh& scene, const Roof& roof, CounterRng& rng) {
     const double az = 2 * kPi * rng.uniform(), gap = 3 + 5 * rng.uniform();
     const Vector3d dir(std::cos(az), std::sin(az), 0);
     const double reach = std::min(roof.extent.x() / std::max(1e-9, std::abs(dir.x())), roof.extent.y() / std::max(1e-9, std::abs(dir.y())));
-    add_tree(scene, dir * (reach + gap), 6 + 6 * rng.uniform(), 2 + 1.5 * rng.uniform(), rng);
+    const double crown_radius = 2 + 1.5 * rng.uniform();  // before the height (draw_zyx)
+    add_tree(scene, dir * (reach + gap), 6 + 6 * rng.uniform(), crown_radius, rng);
   }
   const int tufts = 3 + int(rng.below(6));
   for (int k = 0; k < tufts; ++k) {

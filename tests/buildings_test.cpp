@@ -41,18 +41,21 @@ using test::TempDir;
 // false detection), its uninterrupted reference run, shared by the tests below.
 class Buildings : public ::testing::Test {
  protected:
+  // Made once for all of this file's test processes (test::shared_fixture); the tests only read it.
   static void SetUpTestSuite() {
-    dir_ = std::make_unique<TempDir>();
-    const auto s = run_cli("synth --roof-type SF --grade 1 --seed 11 --no-tile-ends --false-positives 1 --id hall --out '" +
-                           (building()).string() + "' --json");
-    ASSERT_EQ(s.exit_code, 0) << s.err;
-    const auto r = run_cli("run '" + building().string() + "' --out '" + reference().string() + "' --threads 2 --json");
-    ASSERT_EQ(r.exit_code, 0) << r.err;
-    summary_ = nlohmann::json::parse(r.out);
+    const auto f = test::shared_fixture("buildings", [](const fs::path& d) -> std::string {
+      const std::string e = test::run_cli_step("synth --roof-type SF --grade 1 --seed 11 --no-tile-ends --false-positives 1 --id hall "
+                                               "--out '" + (d / "hall").string() + "'");
+      if (!e.empty()) return e;
+      return test::run_cli_step("run '" + (d / "hall").string() + "' --out '" + (d / "ref").string() + "' --threads 2 --json",
+                                d / "summary.json");
+    });
+    ASSERT_EQ(f.error, "");
+    dir_ = f.dir;
+    summary_ = nlohmann::json::parse(read_file(dir_ / "summary.json"));
   }
-  static void TearDownTestSuite() { dir_.reset(); }
-  static fs::path building() { return dir_->path() / "hall"; }
-  static fs::path reference() { return dir_->path() / "ref"; }
+  static fs::path building() { return dir_ / "hall"; }
+  static fs::path reference() { return dir_ / "ref"; }
   static std::string out_file(const fs::path& out, const std::string& name) { return read_file(out / "hall" / name); }
   // The deterministic outputs of a run folder equal the reference's, byte for byte.
   static void expect_same_outputs(const fs::path& out) {
@@ -60,10 +63,10 @@ class Buildings : public ::testing::Test {
                           "viewer.html"})
       EXPECT_TRUE(out_file(out, f) == out_file(reference(), f)) << f << " differs from the uninterrupted run";
   }
-  static std::unique_ptr<TempDir> dir_;
+  static fs::path dir_;
   static nlohmann::json summary_;
 };
-std::unique_ptr<TempDir> Buildings::dir_;
+fs::path Buildings::dir_;
 nlohmann::json Buildings::summary_;
 
 TEST_F(Buildings, EndToEndAgainstTruth) {
@@ -403,7 +406,9 @@ void expect_error(F f, const std::string& needle1, const std::string& needle2 = 
 TEST(FaultInjection, TwentyKillsAcrossAThreeBuildingRunLeaveTheSameOutputs) {
   TempDir dir;
   const fs::path site = dir / "site", ref = dir / "ref", o = dir / "o";
-  ASSERT_EQ(run_cli("synth --complex 3 --seed 4 --spacing 0.05 --out '" + site.string() + "'").exit_code, 0);
+  // The sparsest survey synth makes (10 cm): the test is of the kills, not the fits, and 22 runs
+  // of it take 4 minutes under the sanitizers.
+  ASSERT_EQ(run_cli("synth --complex 3 --seed 4 --spacing 0.1 --out '" + site.string() + "'").exit_code, 0);
   const std::string manifest = (site / "complex.toml").string();
   ASSERT_EQ(run_cli("run '" + manifest + "' --out '" + ref.string() + "' --threads 2").exit_code, 0);
   const auto rows = [](const fs::path& out) {

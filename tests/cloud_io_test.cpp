@@ -433,7 +433,7 @@ TEST(CloudSurvey, OffsetsKeepSubMillimetreGeometryThroughLoadAndRoundTrip) {
   CounterRng rng(42, 0);
   std::vector<Eigen::Vector3d> full(2000);
   for (std::size_t i = 0; i < full.size(); ++i)
-    full[i] = base + Eigen::Vector3d(10 * rng.uniform(), 10 * rng.uniform(), 3 * rng.uniform()) +
+    full[i] = base + Eigen::Vector3d(draw_zyx([&] { return rng.uniform(); }).data()).cwiseProduct(Eigen::Vector3d(10, 10, 3)) +
               Eigen::Vector3d::Constant(0.0001 * double(i % 7));
   write_ply(tmp / "survey.ply", full, {}, {}, {.double_positions = true, .comment = ""});
   // After centring, local |coordinates| <= 5 m: float32 spacing at 4-8 m is 2^-21 m = 4.8e-7 m,

@@ -1,6 +1,8 @@
 // Tests of the shared utilities: atomic files, counter-based random streams, the cloud frame.
 #include <gtest/gtest.h>
 
+#include <cstdlib>
+#include <filesystem>
 #include <fstream>
 #include <set>
 
@@ -78,6 +80,49 @@ TEST(CounterRng, UniformAndNormalMoments) {
   EXPECT_NEAR(g / n, 0.0, 5 * 2.2e-3);
   EXPECT_NEAR(g2 / n, 1.0, 5 * 3.2e-3);  // var of z^2 is 2: se = sqrt(2/n)
   for (int i = 0; i < 1000; ++i) EXPECT_LT(r.below(7), 7u);
+}
+
+// draw_zyx draws z, then y, then x: the third, second and first draws of the stream, whatever
+// the compiler (the order GCC gave the three-argument constructor calls it replaced).
+TEST(CounterRng, DrawZyxIsSequencedZThenYThenX) {
+  CounterRng a(5, 3), b(5, 3);
+  const double first = a.uniform(), second = a.uniform(), third = a.uniform();
+  const auto d = draw_zyx([&] { return b.uniform(); });
+  EXPECT_EQ(d[0], third);
+  EXPECT_EQ(d[1], second);
+  EXPECT_EQ(d[2], first);
+  EXPECT_EQ(a.uniform(), b.uniform());  // both streams advanced by three
+}
+
+// A shared fixture is made once and then found by every later call; a failed one keeps nothing
+// and says why; a stale half-made folder of a dead process is cleared.
+TEST(SharedFixture, MadeOnceReusedAndAFailureKeepsNothing) {
+  test::TempDir t;
+  const std::string root = (t / "fixtures").string();
+  ::setenv("JISHOU_TEST_FIXTURES", root.c_str(), 1);
+  int calls = 0;
+  const auto make = [&](const std::filesystem::path& d) {
+    ++calls;
+    write_text_atomic(d / "x.txt", "made");
+    return std::string();
+  };
+  std::filesystem::create_directories(t / "fixtures/unit.making.999999");
+  const auto a = test::shared_fixture("unit", make), b = test::shared_fixture("unit", make);
+  EXPECT_EQ(a.error, "");
+  EXPECT_EQ(calls, 1);
+  EXPECT_EQ(a.dir, b.dir);
+  EXPECT_EQ(read_file(a.dir / "x.txt"), "made");
+  EXPECT_FALSE(std::filesystem::exists(t / "fixtures/unit.making.999999"));
+  const auto bad = test::shared_fixture("broken", [](const std::filesystem::path& d) {
+    write_text_atomic(d / "half.txt", "half");
+    return std::string("synth failed");
+  });
+  ::unsetenv("JISHOU_TEST_FIXTURES");
+  EXPECT_NE(bad.error.find("synth failed"), std::string::npos) << bad.error;
+  EXPECT_FALSE(std::filesystem::exists(bad.dir));
+  std::size_t entries = 0;
+  for (const auto& e : std::filesystem::directory_iterator(root)) entries += e.is_directory();
+  EXPECT_EQ(entries, 1u) << "only the made fixture stays";
 }
 
 TEST(Cloud, SurveyOffsetKeepsSubMillimetreGeometry) {

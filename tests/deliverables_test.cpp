@@ -55,27 +55,36 @@ void set_key(const fs::path& toml, const std::string& key, const std::string& va
 
 class Deliverables : public ::testing::Test {
  protected:
+  // Made once for all of this file's test processes (test::shared_fixture); the tests only read
+  // it and write what they make (expectations, screenshots) into scratch().
   static void SetUpTestSuite() {
-    dir_ = std::make_unique<TempDir>();
-    const fs::path site = dir_->path() / "site";
-    auto s = run_cli(fmt::format("synth --roof-type SF --grade 1 --seed 11 --no-tile-ends --id hall --out {}", q(site / "hall")));
-    ASSERT_EQ(s.exit_code, 0) << s.err;
-    set_key(site / "hall/building.toml", "name", kNameToml);
-    s = run_cli(fmt::format("synth --roof-type SH --grade 3 --seed 5 --no-tile-ends --id pavilion --out {}", q(site / "pavilion")));
-    ASSERT_EQ(s.exit_code, 0) << s.err;
-    set_key(site / "pavilion/building.toml", "detections", "");  // found from the cloud alone
-    write_text_atomic(site / "complex.toml", "name = \"site\"\nbuildings = [\"hall\", \"pavilion\"]\n");
-    const auto r = run_cli(fmt::format("run {} --out {} --threads 2 --glb-scan --json", q(site / "complex.toml"), q(out())));
-    ASSERT_EQ(r.exit_code, 0) << r.err;
-    summary_ = nlohmann::json::parse(r.out);
+    const auto f = test::shared_fixture("deliverables", [](const fs::path& d) -> std::string {
+      const fs::path site = d / "site";
+      std::string e = test::run_cli_step(fmt::format("synth --roof-type SF --grade 1 --seed 11 --no-tile-ends --id hall --out {}", q(site / "hall")));
+      if (!e.empty()) return e;
+      set_key(site / "hall/building.toml", "name", kNameToml);
+      e = test::run_cli_step(fmt::format("synth --roof-type SH --grade 3 --seed 5 --no-tile-ends --id pavilion --out {}", q(site / "pavilion")));
+      if (!e.empty()) return e;
+      set_key(site / "pavilion/building.toml", "detections", "");  // found from the cloud alone
+      write_text_atomic(site / "complex.toml", "name = \"site\"\nbuildings = [\"hall\", \"pavilion\"]\n");
+      return test::run_cli_step(fmt::format("run {} --out {} --threads 2 --glb-scan --json", q(site / "complex.toml"), q(d / "out")),
+                                d / "summary.json");
+    });
+    ASSERT_EQ(f.error, "");
+    dir_ = f.dir;
+    summary_ = nlohmann::json::parse(read_file(dir_ / "summary.json"));
+    scratch_ = std::make_unique<TempDir>();
   }
-  static void TearDownTestSuite() { dir_.reset(); }
-  static fs::path out() { return dir_->path() / "out"; }
+  static void TearDownTestSuite() { scratch_.reset(); }
+  static fs::path out() { return dir_ / "out"; }
+  static fs::path scratch() { return scratch_->path(); }
   static nlohmann::json placements(const std::string& b) { return nlohmann::json::parse(read_file(out() / b / "placements.json")); }
-  static std::unique_ptr<TempDir> dir_;
+  static fs::path dir_;
+  static std::unique_ptr<TempDir> scratch_;
   static nlohmann::json summary_;
 };
-std::unique_ptr<TempDir> Deliverables::dir_;
+fs::path Deliverables::dir_;
+std::unique_ptr<TempDir> Deliverables::scratch_;
 nlohmann::json Deliverables::summary_;
 
 int count_status(const nlohmann::json& p, const char* st) {
@@ -98,12 +107,14 @@ TEST_F(Deliverables, EveryFileIsWritten) {
   EXPECT_TRUE(fs::exists(out() / "roof.city.json"));
   EXPECT_GT(placements("hall")["components"].size(), 5u);
   EXPECT_EQ(placements("pavilion")["detections_from"], "cloud");
+  // The name with quotes, a backslash, a newline, CJK and an emoji, as TOML escapes it, read back.
+  EXPECT_EQ(placements("hall")["name"], kNameText);
 }
 
 TEST_F(Deliverables, GlbPassesTheKhronosValidator) {
   ASSERT_TRUE(have_node()) << "node is not on PATH: scripts/setup.sh installs it (the validators run under it)";
   for (const char* b : {"hall", "pavilion"}) {
-    const fs::path expect = out() / fmt::format("{}-glb-expect.json", b);
+    const fs::path expect = scratch() / fmt::format("{}-glb-expect.json", b);
     const bool roof = std::string(b) == "pavilion";
     write_text_atomic(expect, fmt::format(R"({{"components": {}, "roof": {}, "scan": true}})", count_posed(placements(b)), roof));
     EXPECT_EQ(node("check_gltf.mjs", q(out() / b / "roof.glb") + " " + q(expect)), 0) << b;
@@ -144,7 +155,7 @@ nlohmann::json ifc_expectations(const nlohmann::json& p) {
 TEST_F(Deliverables, IfcReadsBackWithWebIfcAndEveryReferenceResolves) {
   ASSERT_TRUE(have_node()) << "node is not on PATH: scripts/setup.sh installs it (the validators run under it)";
   for (const char* b : {"hall", "pavilion"}) {
-    const fs::path expect = out() / fmt::format("{}-ifc-expect.json", b);
+    const fs::path expect = scratch() / fmt::format("{}-ifc-expect.json", b);
     write_text_atomic(expect, ifc_expectations(placements(b)).dump());
     EXPECT_EQ(node("check_ifc.mjs", q(out() / b / "roof.ifc") + " " + q(expect)), 0) << b;
   }
@@ -163,12 +174,12 @@ TEST_F(Deliverables, CityJsonPassesTheOfficialSchemas) {
         inst.push_back({{"id", fmt::format("{}-{}", b, c["detection"].get<std::string>())},
                         {"point", {c["T"][0][3], c["T"][1][3], c["T"][2][3]}},
                         {"tolerance_m", 0.00087}});  // half a millimetre step on each axis: √3 × 0.5 mm
-    const fs::path expect = out() / fmt::format("{}-cj-expect.json", b);
+    const fs::path expect = scratch() / fmt::format("{}-cj-expect.json", b);
     write_text_atomic(expect, nlohmann::json({{"buildings", 1}, {"installations", count_status(p, "placed")}, {"crs", "EPSG:4548"},
                                               {"instances", inst}}).dump());
     EXPECT_EQ(node("check_cityjson.mjs", q(out() / b / "roof.city.json") + " " + q(expect)), 0) << b;
   }
-  const fs::path expect = out() / "complex-cj-expect.json";
+  const fs::path expect = scratch() / "complex-cj-expect.json";
   write_text_atomic(expect, nlohmann::json({{"buildings", 2}, {"crs", "EPSG:4548"}}).dump());
   EXPECT_EQ(node("check_cityjson.mjs", q(out() / "roof.city.json") + " " + q(expect)), 0);
 }
@@ -185,7 +196,7 @@ TEST_F(Deliverables, ViewerLoadsInHeadlessChromium) {
     }
   ASSERT_FALSE(first.empty());
   const std::string cmd = fmt::format("bash '{}' {} {} {} {} > /dev/null", (kSource / "tests/web/check_viewer.sh").string(),
-                                      q(out() / "hall/viewer.html"), count_posed(p), first, q(out() / "hall-viewer.png"));
+                                      q(out() / "hall/viewer.html"), count_posed(p), first, q(scratch() / "hall-viewer.png"));
   EXPECT_EQ(std::system(cmd.c_str()), 0) << cmd;
 }
 

@@ -282,8 +282,8 @@ TEST(CityJsonMerge, KeepsRealCoordinatesAcrossTransforms) {
   const std::vector<nlohmann::ordered_json> docs = {doc(500000, "a", "x"), doc(500080, "b", "x")};
   const auto m = merge_cityjson(docs, "site");
   ASSERT_EQ(m["vertices"].size(), 4u);
-  EXPECT_EQ(m["vertices"][2], nlohmann::json({80000 + 1234, 5678, 9}));  // 80 m further east, same mm
-  EXPECT_EQ(m["CityObjects"]["b"]["geometry"][0]["boundaries"], nlohmann::json({2, 3}));
+  EXPECT_EQ(m["vertices"][2], nlohmann::ordered_json({80000 + 1234, 5678, 9}));  // 80 m further east, same mm
+  EXPECT_EQ(m["CityObjects"]["b"]["geometry"][0]["boundaries"], nlohmann::ordered_json({2, 3}));
   const std::vector<nlohmann::ordered_json> mixed = {doc(500000, "a", "x"), doc(500080, "b", "y")};
   EXPECT_THROW(merge_cityjson(mixed, "site"), DataError);
   const std::vector<nlohmann::ordered_json> twice = {doc(500000, "a", "x"), doc(500080, "a", "x")};

@@ -29,7 +29,7 @@ std::vector<std::pair<double, std::uint32_t>> brute(const Pts& pts, const Eigen:
 Pts random_cloud(std::size_t n, std::uint64_t seed, float scale) {
   CounterRng rng(seed, 0);
   Pts p(n);
-  for (auto& v : p) v = Eigen::Vector3f(float(rng.uniform()), float(rng.uniform()), float(rng.uniform())) * scale;
+  for (auto& v : p) v = Eigen::Vector3d(draw_zyx([&] { return rng.uniform(); }).data()).cast<float>() * scale;
   return p;
 }
 

@@ -35,7 +35,7 @@ inline std::vector<Eigen::Vector3f> synthetic_shape(std::size_t n, std::uint64_t
       const double a = 2 * std::numbers::pi * v;
       p = Eigen::Vector3d(-0.4 + 0.8 * u, 0.45 + 0.1 * std::cos(a), 0.1 + 0.1 * std::sin(a));
     }
-    if (noise > 0) p += noise * Eigen::Vector3d(r.normal(), r.normal(), r.normal());
+    if (noise > 0) p += noise * Eigen::Vector3d(draw_zyx([&] { return r.normal(); }).data());
     pts[i] = p.cast<float>();
   }
   return pts;

@@ -350,10 +350,10 @@ TEST_P(BackendParity, HypothesisScores) {
   for (std::uint64_t h = 0; h < 96; ++h) {
     CounterRng r(5, h);
     const double mag = h < 64 ? 0.1 : 0.6;  // near poses, then far ones
-    const Eigen::Vector3d axis = Eigen::Vector3d(r.normal(), r.normal(), r.normal()).normalized();
+    const Eigen::Vector3d axis = Eigen::Vector3d(draw_zyx([&] { return r.normal(); }).data()).normalized();
     const double angle = mag * 3 * (r.uniform() - 0.5);
     const Eigen::Matrix3d R = Eigen::AngleAxisd(angle, axis).toRotationMatrix();
-    const Eigen::Vector3d t = mag * Eigen::Vector3d(r.uniform() - 0.5, r.uniform() - 0.5, r.uniform() - 0.5);
+    const Eigen::Vector3d t = mag * Eigen::Vector3d(draw_zyx([&] { return r.uniform() - 0.5; }).data());
     poses.push_back(Similarity::from_rotation_scale(R, 0.95 + 0.1 * r.uniform(), t));
   }
   poses.push_back(Similarity{});  // the identity: most points near the surface
@@ -461,7 +461,8 @@ TEST(DistanceField, NodesAreExactAndLookupsWithinTheBound) {
   }
   // Random queries across and beyond the box: within e (+ float slack) of the capped distance.
   for (int t = 0; t < 20000; ++t) {
-    const Eigen::Vector3f q(float(-0.6 + 1.2 * r.uniform()), float(-0.5 + 1.2 * r.uniform()), float(-0.2 + 1.1 * r.uniform()));
+    const auto u = draw_zyx([&] { return r.uniform(); });
+    const Eigen::Vector3f q(float(-0.6 + 1.2 * u[0]), float(-0.5 + 1.2 * u[1]), float(-0.2 + 1.1 * u[2]));
     const float exact = std::min(std::sqrt(tree.nearest(q).second), float(fs.cap));
     ASSERT_NEAR(field.lookup(q), exact, field.error_bound() + 1e-6) << q.transpose();
   }
@@ -505,7 +506,7 @@ TEST(OpenClKernels, ScoresMatchTheHostReferenceOfTheSameField) {
   for (std::uint64_t h = 0; h < 40; ++h) {
     CounterRng r(9, h);
     const Eigen::Matrix3d R = Eigen::AngleAxisd(0.2 * (r.uniform() - 0.5), Eigen::Vector3d::UnitZ()).toRotationMatrix();
-    poses.push_back(Similarity::from_rotation_scale(R, 1.0, 0.04 * Eigen::Vector3d(r.normal(), r.normal(), r.normal())));
+    poses.push_back(Similarity::from_rotation_scale(R, 1.0, 0.04 * Eigen::Vector3d(draw_zyx([&] { return r.normal(); }).data())));
   }
   const auto got = OpenClBackend().score_hypotheses(poses, pts, field, s);
   const float in2 = float(s.inlier_distance * s.inlier_distance);

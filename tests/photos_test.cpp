@@ -29,23 +29,26 @@ using test::TempDir;
 // A small building (flush gable, grade 1, no tile ends: 14 components) with photos, and its run.
 class Photos : public ::testing::Test {
  protected:
+  // Made once for all of this file's test processes (test::shared_fixture); the tests only read it.
   static void SetUpTestSuite() {
-    dir_ = std::make_unique<TempDir>();
-    const auto s = run_cli("synth --roof-type SF --grade 1 --seed 11 --no-tile-ends --false-positives 1 --id hall --photos "
-                           "--out '" + building().string() + "' --json");
-    ASSERT_EQ(s.exit_code, 0) << s.err;
-    synth_ = nlohmann::json::parse(s.out);
-    const auto r = run_cli("run '" + building().string() + "' --out '" + out().string() + "' --threads 2 --json");
-    ASSERT_EQ(r.exit_code, 0) << r.err;
-    summary_ = nlohmann::json::parse(r.out);
+    const auto f = test::shared_fixture("photos", [](const fs::path& d) -> std::string {
+      const std::string e = test::run_cli_step("synth --roof-type SF --grade 1 --seed 11 --no-tile-ends --false-positives 1 --id hall "
+                                               "--photos --out '" + (d / "hall").string() + "' --json", d / "synth.json");
+      if (!e.empty()) return e;
+      return test::run_cli_step("run '" + (d / "hall").string() + "' --out '" + (d / "out").string() + "' --threads 2 --json",
+                                d / "summary.json");
+    });
+    ASSERT_EQ(f.error, "");
+    dir_ = f.dir;
+    synth_ = nlohmann::json::parse(read_file(dir_ / "synth.json"));
+    summary_ = nlohmann::json::parse(read_file(dir_ / "summary.json"));
   }
-  static void TearDownTestSuite() { dir_.reset(); }
-  static fs::path building() { return dir_->path() / "hall"; }
-  static fs::path out() { return dir_->path() / "out"; }
-  static std::unique_ptr<TempDir> dir_;
+  static fs::path building() { return dir_ / "hall"; }
+  static fs::path out() { return dir_ / "out"; }
+  static fs::path dir_;
   static nlohmann::json synth_, summary_;
 };
-std::unique_ptr<TempDir> Photos::dir_;
+fs::path Photos::dir_;
 nlohmann::json Photos::synth_, Photos::summary_;
 
 // Centre of a truth component's template box, placed by its T (full coordinates).

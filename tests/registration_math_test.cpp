@@ -27,7 +27,7 @@ std::vector<Eigen::Vector3f> blob(std::size_t n, std::uint64_t seed) {
   pts.reserve(n);
   const Eigen::Vector3d b1(0.6, 0.3, 0.5), b2(-0.2, -0.7, 0.1);
   while (pts.size() < n) {
-    Eigen::Vector3d d(rng.normal(), rng.normal(), rng.normal());
+    Eigen::Vector3d d(draw_zyx([&] { return rng.normal(); }).data());
     d.normalize();
     double r = 1.0 + 0.35 * std::exp(-(d - b1.normalized()).squaredNorm() * 8) +
                0.25 * std::exp(-(d - b2.normalized()).squaredNorm() * 12);
@@ -115,7 +115,7 @@ TEST(ScalingIcp, RecoversAKnownAnisotropicScaleWithinHalfAPercent) {
   std::vector<Eigen::Vector3f> scan;
   for (const auto& x : surf)
     scan.push_back((truth.apply(x.cast<double>()) +
-                    0.001 * Eigen::Vector3d(rng.normal(), rng.normal(), rng.normal())).cast<float>());
+                    0.001 * Eigen::Vector3d(draw_zyx([&] { return rng.normal(); }).data())).cast<float>());
   // Start 4° and 2 cm away with the isotropic mean scale.
   Similarity init = truth;
   init.R = Eigen::AngleAxisd(4 * M_PI / 180, Eigen::Vector3d(0.3, 0.5, 0.8).normalized()).toRotationMatrix() * truth.R;
@@ -154,8 +154,10 @@ TEST(ScaleEstimate, RobustEstimateResistsClutterThatBreaksEq1) {
   for (const auto& p : t) s.push_back(1.1f * p);
   // A flat "roof" of 6000 points spreading 1.5 m to one side.
   CounterRng rng(11, 0);
-  for (int i = 0; i < 6000; ++i)
-    s.emplace_back(float(0.2 + 1.5 * rng.uniform()), float(-0.75 + 1.5 * rng.uniform()), -0.15f);
+  for (int i = 0; i < 6000; ++i) {
+    const double y = -0.75 + 1.5 * rng.uniform();  // y before x (draw_zyx)
+    s.emplace_back(float(0.2 + 1.5 * rng.uniform()), float(y), -0.15f);
+  }
   ScaleSettings ss;
   const ScaleEstimate e = estimate_scale(s, t, ss);
   EXPECT_GT(std::abs(e.eq1 / 1.1 - 1), 0.3);  // Eq. 1 is far off with this clutter

@@ -312,7 +312,7 @@ TEST(TopSurface, ACrownSeenIntoIsVegetationAWallAndAnEaveBandAreNot) {
   for (double z = 0; z < 5.7; z += 0.05)       // the wall under the slab, one cell thin
     for (double y = -4.975; y < 5; y += 0.05) c.points.emplace_back(4.5f, float(y), float(z));
   for (int i = 0; i < 60000; ++i) {            // the crown: 3 m radius, 4 to 10 m, beside the roof
-    const Vector3d p = Vector3d(rng.uniform() * 2 - 1, rng.uniform() * 2 - 1, rng.uniform() * 2 - 1);
+    const Vector3d p = Vector3d(draw_zyx([&] { return rng.uniform() * 2 - 1; }).data());
     if (p.norm() <= 1) c.points.emplace_back(float(-3 + 3 * p.x()), float(8 + 3 * p.y()), float(7 + 3 * p.z()));
   }
   for (double x = -6; x <= 6; x += 0.1) c.points.emplace_back(float(x), 12.0f, 0.0f);  // ground

@@ -102,7 +102,8 @@ TEST(EmbreeScene, PacketEqualsSingleRays) {
   for (std::size_t i = 0; i < rays.size(); ++i) {
     CounterRng rng(3, i);
     rays[i].origin = Eigen::Vector3f(0, 0, 3);
-    rays[i].direction = Eigen::Vector3f(float(rng.uniform() - 0.5), float(rng.uniform() - 0.5), -1.0f);
+    const double dy = rng.uniform() - 0.5;  // y before x (draw_zyx)
+    rays[i].direction = Eigen::Vector3f(float(rng.uniform() - 0.5), float(dy), -1.0f);
   }
   std::vector<RayHit> hits(rays.size());
   scene.intersect(rays, hits);
@@ -286,8 +287,7 @@ TEST(SurfaceSampling, UnequalTrianglesGetCountsProportionalToArea) {
     const Eigen::Vector3f base(float(3 * f), 0, 0);
     const float scale = float(0.1 + rng.uniform());
     for (int k = 0; k < 3; ++k)
-      m.vertices.push_back(base + scale * Eigen::Vector3f(float(rng.uniform()), float(rng.uniform()),
-                                                          float(rng.uniform())));
+      m.vertices.push_back(base + scale * Eigen::Vector3d(draw_zyx([&] { return rng.uniform(); }).data()).cast<float>());
     m.faces.push_back({3 * f, 3 * f + 1, 3 * f + 2});
   }
   m.faces.push_back({0, 0, 1});  // a degenerate face must never be chosen

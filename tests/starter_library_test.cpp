@@ -160,7 +160,8 @@ TEST(Starter, GenerationIsFastSingleThreaded) {
   const auto t = generate_starter_templates();
   const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   EXPECT_EQ(t.size(), 105u);
-  EXPECT_LT(s, 2.0) << "generation took " << s << " s";  // about 0.15 s on the 2-core CI machine
+  // About 0.15 s in a Release build on the 2-core CI machine, 2 s under the sanitizers.
+  EXPECT_LT(s, 2.0 * test::kSanitizerSlowdown) << "generation took " << s << " s";
 }
 
 TEST(Starter, DistinctShapes) {

@@ -460,7 +460,9 @@ void search_ridges(Finder& F) {
       }
     } else if (r.carries_row) {
       assign_row(F, int(ri), r, bumps, crests[ri].a);
-    } else if (!bumps.empty()) {  // gable ridge of a gable-and-hip: the chui shou at its foot
+    } else if (bumps.empty()) {  // said, never silent: the truth of a gable-and-hip has one here
+      F.out.anomalies.push_back(fmt::format("gable ridge {}: no chui shou (nothing rises above its crest, {:.2f} m)", ri, crests[ri].a));
+    } else {  // gable ridge of a gable-and-hip: the chui shou at its foot
       FoundComponent fc = F.make(Category::chui_shou, Beast::none, "", fmt::format("gable ridge {} chui shou", ri),
                                  bumps.front().fps, bumps.front().height, slot_confidence(bumps.front().fps.size(), F.st));
       fc.ridge = int(ri);

@@ -406,6 +406,18 @@ TEST(ComponentFinder, ExtraLowBumpIsNoSlotAndGradeOneRowOfTwo) {
   EXPECT_EQ(s.grade, 1);
 }
 
+// A gable-and-hip roof with nothing on its gable ridges: each one's missing chui shou is said.
+TEST(ComponentFinder, AGableRidgeWithNoChuiShouIsSaid) {
+  const RoofModel m = truth_model(RoofForm::gable_hip, false);
+  const ComponentSearch s = find_components(roof_cloud(m, 8), m);
+  int gables = 0, said = 0;
+  for (const RidgeLine& r : ridge_lines(m)) gables += r.kind == RidgeKind::gable && !r.carries_row;
+  for (const auto& a : s.anomalies) said += a.rfind("gable ridge ", 0) == 0 && a.find(": no chui shou") != std::string::npos;
+  EXPECT_EQ(gables, 4);
+  EXPECT_EQ(said, gables);
+  for (const auto& c : s.components) EXPECT_NE(c.category, Category::chui_shou) << c.slot;
+}
+
 TEST(RoofFinder, TooSparseSaysTheSpacings) {
   const RoofModel t = truth_model(RoofForm::hip, false);
   RoofFinderSettings st;

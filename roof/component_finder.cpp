@@ -25,6 +25,9 @@ constexpr double kCrestWindowM = 0.12;   // crest line: stretch tops this near t
 constexpr double kCrestOffsetStepM = 0.05;  // the solid's plan offset is searched in these steps (m)
 constexpr double kCrestHuberM = 0.02;    // and its Huber threshold (m)
 constexpr int kCrestRounds = 5;
+constexpr double kCrestLowShare = 0.2;   // a dense row's crest is looked for under this share of the stretch tops …
+constexpr double kCrestMinShare = 0.2;   // … and taken there when this share of the stretches show it
+constexpr double kCrestMaxSlope = 0.15, kCrestSlopeStep = 0.0025;  // crest slopes over the junction searched (m per m)
 constexpr std::size_t kCrestMinPoints = 10;  // a crest line needs this many points (fewer: the histogram's height)
 constexpr double kWenShouEndShare = 0.25;   // a wen shou stands within this share of the main ridge from its end
 // Tao shou: points beyond the eave corner from kCornerClearM to the corner reach, within
@@ -43,6 +46,8 @@ constexpr double kClarityGain = 0.4;
 constexpr double kMainCrestShare = 0.3;  // main ridge crest: from the middle, this share in from each end
 constexpr double kBumpTopShare = 0.1;    // a bump's height: its point this share of its points from the top
 constexpr double kChuiClearRatio = 0.6;  // an innermost bump lower than this share of the row is no chui shou
+constexpr std::size_t kChuiRowToCompare = 3;  // a chui shou is told from the row's beasts when it has this many …
+constexpr double kChuiOverRow = 1.3, kChuiLongerThanRow = 1.8;  // … standing this much taller or longer than their median
 
 struct FramePoint {
   Eigen::Vector3d f;    // frame coordinates
@@ -169,32 +174,67 @@ int crest_band(const CrestBins& bins, int band) {
   return best_lo;
 }
 
-// The ridge solid's top over the slope junction: the most common stretch top near the solid's
-// plan offset (its flat top is seen all along, between and beside the components), then a line
-// through the stretch tops near that height (the fitted slopes need not run exactly parallel to
-// the solid's top). Stretch tops, not points: a densely scanned side face or one component must
-// not outvote the crest seen along the whole ridge.
+// The crest line through the stretch tops within kCrestWindowM of `guide`; the guide's height
+// where fewer than kCrestMinPoints are.
+Crest crest_near(const std::map<int, double>& tops, const Crest& guide) {
+  std::vector<Eigen::Vector2d> near;
+  for (const auto& [k, t] : tops) {
+    const double s = (k + 0.5) * kCrestStretchM;
+    if (std::abs(t - guide.at(s)) < kCrestWindowM) near.emplace_back(s, t);
+  }
+  if (near.size() < kCrestMinPoints) return guide;
+  const RobustLine line = robust_line(near, kCrestHuberM, kCrestRounds);
+  return line.ok ? Crest{line.a, line.b} : guide;
+}
+
+// How many stretch tops lie within kCrestWindowM of the crest.
+std::size_t crest_support(const std::map<int, double>& tops, const Crest& c) {
+  std::size_t n = 0;
+  for (const auto& [k, t] : tops) n += std::abs(t - c.at((k + 0.5) * kCrestStretchM)) < kCrestWindowM;
+  return n;
+}
+
+// The most common stretch top (kCrestBinM bins, each with its neighbours) once `slope` · s is
+// taken off, over the tops within kCrestWindowM of `near` when one is given.
+Crest common_crest(const std::map<int, double>& tops, double slope, const Crest* near) {
+  std::map<int, int> hist;  // bins of t − slope · s → stretches
+  for (const auto& [k, t] : tops) {
+    const double s = (k + 0.5) * kCrestStretchM;
+    if (!near || std::abs(t - near->at(s)) < kCrestWindowM) ++hist[int(std::floor((t - slope * s) / kCrestBinM))];
+  }
+  Crest crest{0, slope};
+  int best = 0;
+  for (const auto& [k, n] : hist) {
+    const int smooth = n + (hist.count(k - 1) ? hist.at(k - 1) : 0) + (hist.count(k + 1) ? hist.at(k + 1) : 0);
+    if (smooth > best) best = smooth, crest.a = (k + 0.5) * kCrestBinM;
+  }
+  return crest;
+}
+
+// The ridge solid's top over the slope junction, from the stretch tops near the solid's plan
+// offset (stretch tops, not points: a densely scanned side face or one component must not
+// outvote the crest seen along the whole ridge): the most common top, then a line through the
+// tops near it (the fitted slopes need not run parallel to the solid's top). But the solid is the
+// lowest surface seen all along — the components stand on it — and a dense row covering most of a
+// short ridge makes its beasts' tops the most common: so the tops are also looked at under their
+// kCrestLowShare quantile line, and when the most common top there, seen on kCrestMinShare of the
+// stretches, lies a window (kCrestWindowM) or more under the overall one, that is the crest.
 Crest fit_crest(const std::vector<CorridorPoint>& cp, double corridor) {
   const CrestBins bins(cp, corridor);
   const int band = int(std::lround(2 * kCrestLateralM / kCrestOffsetStepM));
   const int lo = crest_band(bins, band);
   log_debug("crest: solid at {:+.2f} m beside the ridge line", (lo + 0.5 * band) * kCrestOffsetStepM - corridor);
   const std::map<int, double> tops = bins.tops(lo, lo + band);
-  std::map<int, int> hist;  // kCrestBinM bins of h → stretches
-  for (const auto& [k, t] : tops) ++hist[int(std::floor(t / kCrestBinM))];
-  Crest crest;
-  int best = 0;
-  for (const auto& [k, n] : hist) {
-    const int smooth = n + (hist.count(k - 1) ? hist.at(k - 1) : 0) + (hist.count(k + 1) ? hist.at(k + 1) : 0);
-    if (smooth > best) best = smooth, crest.a = (k + 0.5) * kCrestBinM;
-  }
-  std::vector<Eigen::Vector2d> near;
-  for (const auto& [k, t] : tops)
-    if (std::abs(t - crest.a) < kCrestWindowM) near.emplace_back((k + 0.5) * kCrestStretchM, t);
-  if (near.size() < kCrestMinPoints) return crest;
-  const RobustLine line = robust_line(near, kCrestHuberM, kCrestRounds);
-  if (line.ok) crest.a = line.a, crest.b = line.b;
-  return crest;
+  const Crest common = crest_near(tops, common_crest(tops, 0.0, nullptr));
+  std::vector<Eigen::Vector2d> st;
+  for (const auto& [k, t] : tops) st.emplace_back((k + 0.5) * kCrestStretchM, t);
+  const RobustLine low = quantile_line(st, kCrestLowShare, kCrestMaxSlope, kCrestSlopeStep, kCrestMinPoints);
+  if (!low.ok) return common;
+  const Crest low_line{low.a, low.b};
+  const Crest under = crest_near(tops, common_crest(tops, low.b, &low_line));
+  const std::size_t need = std::max(kCrestMinPoints, std::size_t(std::ceil(kCrestMinShare * double(tops.size()))));
+  const double mid = 0.5 * (st.front().x() + st.back().x());
+  return crest_support(tops, under) >= need && common.at(mid) - under.at(mid) >= kCrestWindowM ? under : common;
 }
 
 struct Bump {
@@ -301,8 +341,20 @@ struct Finder {
 
 std::string sign_name(double x) { return x < 0 ? "−" : "+"; }
 
-// Row rule on one beast ridge: bumps from the outer end, the innermost the chui shou, the rest
-// the immortal and the zou shou in order on an even pitch (a long gap leaves slots empty).
+// Whether the innermost bump is a chui shou: a row's other bumps are its beasts, and the chui
+// shou stands taller (kChuiOverRow of their median height) or longer (kChuiLongerThanRow of their
+// median length) than they do. With fewer than kChuiRowToCompare beasts it is taken as one.
+bool stands_out_of_row(const std::vector<Bump>& b) {
+  if (b.size() < kChuiRowToCompare + 1) return true;
+  std::vector<double> h, len;
+  for (std::size_t i = 0; i + 1 < b.size(); ++i) h.push_back(b[i].height), len.push_back(b[i].s_hi - b[i].s_lo);
+  const Bump& c = b.back();
+  return c.height >= kChuiOverRow * median_of(h) || c.s_hi - c.s_lo >= kChuiLongerThanRow * median_of(len);
+}
+
+// Row rule on one beast ridge: bumps from the outer end, the innermost the chui shou (when it
+// stands out of the row), the rest the immortal and the zou shou in order on an even pitch (a long
+// gap leaves slots empty).
 void assign_row(Finder& F, int ri, const RidgeLine& r, const std::vector<Bump>& bumps, double crest_h) {
   RidgeRow row;
   row.ridge = ri;
@@ -324,12 +376,17 @@ void assign_row(Finder& F, int ri, const RidgeLine& r, const std::vector<Bump>& 
     row.anomalies.push_back(fmt::format("{}: a low bump at {:.2f} m behind the row is no chui shou", name, b.back().mid()));
     b.pop_back();
   }
-  const Bump chui = b.back();
-  b.pop_back();
-  F.out.components.push_back(F.make(Category::chui_shou, Beast::none, "", name + " chui shou", chui.fps, chui.height,
-                                    slot_confidence(chui.fps.size(), F.st)));
-  F.out.components.back().ridge = ri;
-  F.out.components.back().facing = F.down_ridge(r);
+  if (stands_out_of_row(b)) {
+    const Bump chui = b.back();
+    b.pop_back();
+    F.out.components.push_back(F.make(Category::chui_shou, Beast::none, "", name + " chui shou", chui.fps, chui.height,
+                                      slot_confidence(chui.fps.size(), F.st)));
+    F.out.components.back().ridge = ri;
+    F.out.components.back().facing = F.down_ridge(r);
+  } else {
+    row.anomalies.push_back(fmt::format("{}: no chui shou seen behind the row (its innermost bump at {:.2f} m is the size of "
+                                        "its beasts)", name, b.back().mid()));
+  }
   // Extra bumps: much lower than the row's median.
   std::vector<Bump> row_b;
   std::vector<double> rh;

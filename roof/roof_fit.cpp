@@ -33,9 +33,13 @@ constexpr double kMinRise = 0.3, kMaxRise = 40.0;
 constexpr double kMinConcavity = -0.5, kMaxConcavity = 0.95;
 constexpr double kMinEndRun = 0.3;        // end faces' run, fraction of the half depth
 constexpr double kMinGableRun = 0.05;     // gable-and-hip skirt run, fraction of the half depth
+// and at most this share of the end faces' run: a skirt rising most of the roof's height is a hip
+// roof (or, with a stub of a main ridge, a pyramid) and is left to those forms.
+constexpr double kMaxGableRunShare = 0.7;
 constexpr double kMaxUpturnM = 0.8;       // corner upturn: a few tenths of a metre on real roofs
-constexpr double kTruncateM = 0.15;
-constexpr int kRunGridSteps = 40;        // grid of the crease runs (end faces, gable foot)       // model selection: residuals count at most this much (m)
+constexpr double kTruncateM = 0.15;        // model selection and crease search: residuals count at most this much (m)
+constexpr std::size_t kRunGridSteps = 40;  // grid of the crease runs (end faces, gable foot)
+constexpr double kPlateauShare = 0.002;    // grid costs within this share of the lowest are one plateau
 
 constexpr double kMaxYawRefine = 0.05;     // the slopes turn the footprint's frame by at most this (rad, ~3°)
 constexpr double kMaxShiftRefine = 0.5;    // and shift it by at most this (m)
@@ -98,7 +102,7 @@ void put(Candidate& c, Param p, double x) {
     case Param::concavity: m.concavity = std::clamp(x, kMinConcavity, kMaxConcavity); break;
     case Param::upturn: m.upturn = std::clamp(x, 0.0, kMaxUpturnM); break;
     case Param::end_run: m.end_run = std::clamp(x, kMinEndRun * Y, std::max(kMinEndRun * Y, X)); break;
-    case Param::gable_run: m.gable_run = std::clamp(x, kMinGableRun * Y, std::max(kMinGableRun * Y, 0.98 * std::min(m.end_run, X))); break;
+    case Param::gable_run: m.gable_run = std::clamp(x, kMinGableRun * Y, std::max(kMinGableRun * Y, kMaxGableRunShare * std::min(m.end_run, X))); break;
     case Param::lower_eave_z: m.lower_eave_z = x; break;
     case Param::lower_slope: m.lower_slope = std::clamp(x, 0.0, 3.0); break;
     case Param::lower_curve: m.lower_curve = std::clamp(x, -1.0, 1.0); break;
@@ -161,27 +165,52 @@ void fit_surface(Candidate& c, const std::vector<Eigen::Vector3d>& uvz, double h
   }
 }
 
+// Sample points off the model's ridges (plan distance `clear` m or more), ridges of the kinds
+// in `unmasked` not counted; the whole sample when fewer than 20 are left.
+std::vector<Eigen::Vector3d> slope_points(const RoofModel& m, const std::vector<Eigen::Vector3d>& uvz, double clear,
+                                          const std::vector<RidgeKind>& unmasked = {});
+
+// The ridges a crease run places: masking them at their start place while the run is searched
+// would hide the very points that say where they stand.
+std::vector<RidgeKind> ridges_placed_by(Param p, RoofForm f) {
+  if (p == Param::gable_run) return {RidgeKind::gable};
+  if (p == Param::end_run && f == RoofForm::hip) return {RidgeKind::hip};
+  if (p == Param::end_run && f == RoofForm::gable_hip) return {RidgeKind::corner, RidgeKind::gable};
+  return {};
+}
+
+// The truncated Huber cost of the sample with parameter p set to x.
+double cost_with(const Candidate& c, Param p, double x, const std::vector<Eigen::Vector3d>& uvz, double huber) {
+  Candidate m = c;
+  put(m, p, x);
+  double cost = 0;
+  for (const auto& q : uvz) {
+    const double h = height_at(m, q);
+    cost += huber_cost(std::isfinite(h) ? std::clamp(q.z() - h, -kTruncateM, kTruncateM) : kTruncateM, huber);
+  }
+  return cost;
+}
+
 // The runs where faces meet (end faces, gable foot) move the crease lines: the cost is piecewise
-// in them and LM's numeric derivative sees little, so each is first set by a grid search.
-void refine_runs(Candidate& c, const std::vector<Eigen::Vector3d>& uvz, double huber) {
+// in them and LM's numeric derivative sees little, so each is first set by a grid search. The
+// ridge solid on a crease stands over both faces, so every crease under it costs the same: the
+// run is the middle of the grid's lowest plateau, not its first step.
+void refine_runs(Candidate& c, const std::vector<Eigen::Vector3d>& sample, const RoofFitSettings& st) {
   const double Y = c.model.half_depth, X = c.model.half_length;
   for (Param p : {Param::end_run, Param::gable_run}) {
     if (std::find(c.params.begin(), c.params.end(), p) == c.params.end()) continue;
+    const std::vector<Eigen::Vector3d> uvz = slope_points(c.model, sample, st.ridge_clear_m, ridges_placed_by(p, c.model.form));
     const double lo = p == Param::end_run ? 0.5 * Y : 0.1 * Y;
-    const double hi = p == Param::end_run ? std::min(X, 1.6 * Y) : 0.95 * std::min(c.model.end_run, X);
-    double best = std::numeric_limits<double>::infinity(), best_x = get(c, p);
-    for (int k = 0; k <= kRunGridSteps; ++k) {
-      Candidate m = c;
-      const double x = lo + (hi - lo) * k / kRunGridSteps;
-      put(m, p, x);
-      double cost = 0;
-      for (const auto& q : uvz) {
-        const double h = height_at(m, q);
-        cost += huber_cost(std::isfinite(h) ? std::clamp(q.z() - h, -kTruncateM, kTruncateM) : kTruncateM, huber);
-      }
-      if (cost < best) best = cost, best_x = x;
-    }
-    put(c, p, best_x);
+    const double hi = p == Param::end_run ? std::min(X, 1.6 * Y) : kMaxGableRunShare * std::min(c.model.end_run, X);
+    std::array<double, kRunGridSteps + 1> cost{};
+    auto at = [&](double k) { return lo + (hi - lo) * k / double(kRunGridSteps); };
+    for (std::size_t k = 0; k <= kRunGridSteps; ++k) cost[k] = cost_with(c, p, at(double(k)), uvz, st.huber_m);
+    const auto best = std::size_t(std::min_element(cost.begin(), cost.end()) - cost.begin());
+    const double level = cost[best] * (1 + kPlateauShare);
+    std::size_t first = best, last = best;
+    while (first > 0 && cost[first - 1] <= level) --first;
+    while (last < kRunGridSteps && cost[last + 1] <= level) ++last;
+    put(c, p, at(0.5 * double(first + last)));
   }
 }
 
@@ -297,8 +326,10 @@ double ridge_distance(const std::vector<RidgeLine>& ridges, double u, double v) 
   return best;
 }
 
-std::vector<Eigen::Vector3d> slope_points(const RoofModel& m, const std::vector<Eigen::Vector3d>& uvz, double clear) {
-  const auto ridges = ridge_lines(m);
+std::vector<Eigen::Vector3d> slope_points(const RoofModel& m, const std::vector<Eigen::Vector3d>& uvz, double clear,
+                                          const std::vector<RidgeKind>& unmasked) {
+  std::vector<RidgeLine> ridges = ridge_lines(m);
+  std::erase_if(ridges, [&](const RidgeLine& r) { return std::find(unmasked.begin(), unmasked.end(), r.kind) != unmasked.end(); });
   std::vector<Eigen::Vector3d> out;
   for (const auto& p : uvz) {
     const double out_u = std::abs(p.x()) - m.half_length, out_v = std::abs(p.y()) - m.half_depth;
@@ -382,7 +413,7 @@ Fitted fit_candidates(const RoofModel& base, bool double_possible, const std::ve
     fit_surface(c, sample, st.huber_m);
     // The slopes alone: the ridge solids and what stands on them are not the surface.
     c.model.upturn = 0;  // the corner beasts lift it in the first pass
-    refine_runs(c, slope_points(c.model, sample, st.ridge_clear_m), st.huber_m);
+    refine_runs(c, sample, st);
     fit_surface(c, slope_points(c.model, sample, st.ridge_clear_m), st.huber_m);
     scores[i] = score(c.model, sample, c.params.size(), st);
   });

@@ -129,6 +129,8 @@ Eigen::Vector3d RidgeLine::at(double s, Eigen::Vector3d* dir) const {
 
 namespace {
 
+constexpr double kInsideGableM = 1e-6;  // a gable ridge's heights are taken this far inside the gable (m)
+
 // A crest from plan point p0 to p1, heights from `z(u, v)`, sampled about every `step` m.
 RidgeLine crest(RidgeKind kind, bool row, const Eigen::Vector2d& p0, const Eigen::Vector2d& p1, double step,
                 const RoofModel& m, bool lower = false) {
@@ -138,9 +140,12 @@ RidgeLine crest(RidgeKind kind, bool row, const Eigen::Vector2d& p0, const Eigen
   const int n = std::max(1, int(std::ceil((p1 - p0).norm() / step)));
   for (int i = 0; i <= n; ++i) {
     Eigen::Vector2d p = p0 + (p1 - p0) * (double(i) / n);
-    // Sample just inside the rectangle it belongs to so the height is that rectangle's.
+    // Sample just inside the rectangle it belongs to so the height is that rectangle's, and a gable
+    // ridge (and the main ridge's ends over it) just inside the gable: the verge of the slopes it
+    // stands on, not the skirt beyond it.
     const double X = lower ? m.lower_half_length : m.half_length, Y = lower ? m.lower_half_depth : m.half_depth;
-    const Eigen::Vector2d q(std::copysign(std::min(std::abs(p.x()), X - 1e-9), p.x()),
+    const double inward = kind == RidgeKind::gable || kind == RidgeKind::main ? kInsideGableM : 0.0;
+    const Eigen::Vector2d q(std::copysign(std::min(std::abs(p.x()), X - 1e-9) - inward, p.x()),
                             std::copysign(std::min(std::abs(p.y()), Y - 1e-9), p.y()));
     r.points.emplace_back(p.x(), p.y(), m.height(q.x(), q.y()));
   }

@@ -11,6 +11,7 @@
 #include "engine/registration.hpp"
 #include "engine/sampling.hpp"
 #include "library/random.hpp"
+#include "roof/outward_heading.hpp"
 #include "scheduler/outputs.hpp"
 
 namespace jishou {
@@ -56,10 +57,10 @@ void check_proportions(const Entry& e, double max_change, RegistrationResult& r)
 }
 
 // Registers one candidate code into the crop with the run's priors (nominal scale, z up, the
-// detection's region as location prior).
+// detection's region as location prior, `facing` as heading prior where there is one).
 RegistrationResult fit_code(const std::string& code, const Detection& d, const Cloud& crop, double scan_spacing,
                             std::uint64_t seed, const RunSettings& st, const Library& lib, TemplateStore& store,
-                            const FitPriors& priors) {
+                            const FitPriors& priors, const std::optional<Eigen::Vector3d>& facing) {
   const Entry& e = *lib.find(code);
   const Mesh& m = store.mesh(code);
   RegistrationSettings rs;
@@ -69,7 +70,7 @@ RegistrationResult fit_code(const std::string& code, const Detection& d, const C
   rs.up_axis = Eigen::Vector3d::UnitZ();
   rs.region = d.region.bounds(0);
   rs.region_slack = st.centre_slack_fraction;
-  rs.facing = d.facing;
+  rs.facing = facing;
   // The run's priors (region, up axis, heading, then the building's grade and consistency checks)
   // decide among turned poses; the uniqueness test would call a sparse row beast's flat ties
   // ambiguous and place fewer right ones (roof_bench seed 5, given: 71.6 → 61.0 % within LoD 300).
@@ -228,9 +229,16 @@ ComponentOutcome fit_component(const LoadedBuilding& b, const Detection& d, int 
   }
   const std::uint64_t seed = mix64(st.seed ^ fnv1a(b.input.id + "/" + d.id));
   const double scan_spacing = median_spacing(crop, kSpacingQueries, seed);
+  // A tile end with no heading given faces out of the roof beside it: without that prior its
+  // half turn (the disc seen, the tube behind it not) fits nearly as well and is placed wrong.
+  std::optional<Eigen::Vector3d> facing = d.facing;
+  if (!facing && lib.find(o.code)->category == Category::other) {
+    const auto [lo, hi] = d.region.bounds(0);
+    facing = outward_heading(*b.cloud, (lo + hi) / 2);
+  }
   std::map<std::string, RegistrationResult> results;
   auto fit = [&](const std::string& code) -> TypeFit {
-    const RegistrationResult& r = results[code] = fit_code(code, d, crop, scan_spacing, seed, st, lib, store, priors);
+    const RegistrationResult& r = results[code] = fit_code(code, d, crop, scan_spacing, seed, st, lib, store, priors, facing);
     // Among passing types, the one whose template surface the scan supports best: a smaller
     // template sitting inside a bigger component has the lower RMS but leaves its own parts bare.
     return {{r.status, r.reason}, 1.0 - r.quality.coverage};

@@ -4,12 +4,16 @@
 #include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
+#include <stdexcept>
+
+#include <fmt/format.h>
 
 namespace jishou::synth_detail {
 using Eigen::Vector3d;
 
 namespace {
 constexpr double kPi = 3.14159265358979323846;
+constexpr double kConvexTolerance = 1e-9;  // sine of the turn a convex corner may take the wrong way (rounding)
 
 // A triangle split into k×k sub-triangles (edges ≤ max_edge), each vertex displaced along the
 // plane normal by a sinusoid across `tile_dir` (rows of cover tiles).
@@ -62,6 +66,14 @@ std::uint32_t SceneMesh::add_vertex(const Vector3d& p) {
 void add_slope(SceneMesh& s, const std::vector<Vector3d>& poly, double amplitude, double period) {
   Vector3d n = Vector3d::Zero();
   for (std::size_t i = 1; i + 1 < poly.size(); ++i) n += (poly[i] - poly[0]).cross(poly[i + 1] - poly[0]);
+  // A fan covers a polygon only when it is convex: a reflex corner would lay a triangle outside it.
+  for (std::size_t i = 0; i < poly.size(); ++i) {
+    const Vector3d& a = poly[i];
+    const Vector3d& b = poly[(i + 1) % poly.size()];
+    const Vector3d& c = poly[(i + 2) % poly.size()];
+    if ((b - a).cross(c - b).dot(n) < -kConvexTolerance * (b - a).norm() * (c - b).norm() * n.norm())
+      throw std::logic_error(fmt::format("synth: slope polygon of {} corners is not convex at corner {}", poly.size(), (i + 1) % poly.size()));
+  }
   Vector3d across = Vector3d::UnitZ().cross(n);  // horizontal, along the eave
   if (across.norm() < 1e-9) across = Vector3d::UnitX();
   across.normalize();

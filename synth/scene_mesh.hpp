@@ -18,8 +18,8 @@ struct SceneMesh {
   std::uint32_t vertex_count() const { return std::uint32_t(mesh.vertices.size()); }
 };
 
-// A convex planar polygon as a tiled fan: cover-tile rolls (a sinusoid of `amplitude` and
-// `period`, m) run down the fall line.
+// A convex planar polygon (std::logic_error if not) as a tiled fan: cover-tile rolls (a sinusoid
+// of `amplitude` and `period`, m) run down the fall line.
 void add_slope(SceneMesh& s, const std::vector<Eigen::Vector3d>& poly, double amplitude = 0.02, double period = 0.3);
 // A box [lo, hi] in the frame (R, t).
 void add_box(SceneMesh& s, const Eigen::Matrix3d& R, const Eigen::Vector3d& t, const Eigen::Vector3d& lo,

@@ -160,12 +160,17 @@ void hip_roof(Roof& r, const Dims& d) {
 void gable_hip_roof(Roof& r, const Dims& d) {
   const double x = d.L / 2, y = d.D / 2, t = std::tan(d.pitch), Hr = d.He + y * t;
   const double yg = 0.55 * y, a = x - (y - yg), Hg = Hr - yg * t;
-  r.slopes.push_back({{-x, -y, d.He}, {x, -y, d.He}, {a, -yg, Hg}, {a, 0, Hr}, {-a, 0, Hr}, {-a, -yg, Hg}});
-  r.slopes.push_back({{x, y, d.He}, {-x, y, d.He}, {-a, yg, Hg}, {-a, 0, Hr}, {a, 0, Hr}, {a, yg, Hg}});
+  // A front slope is not convex in plan (its outline turns back at the gable feet): each is laid
+  // as two convex pieces, a trapezoid up to the gable feet and the strip between the gables, so
+  // no triangle of it spans the end skirt.
+  r.slopes.push_back({{-x, -y, d.He}, {x, -y, d.He}, {a, -yg, Hg}, {-a, -yg, Hg}});
+  r.slopes.push_back({{x, y, d.He}, {-x, y, d.He}, {-a, yg, Hg}, {a, yg, Hg}});
   r.slopes.push_back({{x, -y, d.He}, {x, y, d.He}, {a, yg, Hg}, {a, -yg, Hg}});
   r.slopes.push_back({{-x, y, d.He}, {-x, -y, d.He}, {-a, -yg, Hg}, {-a, yg, Hg}});
   r.slopes.push_back({{a, -yg, Hg}, {a, yg, Hg}, {a, 0, Hr}});    // gable triangles (flat)
   r.slopes.push_back({{-a, yg, Hg}, {-a, -yg, Hg}, {-a, 0, Hr}});
+  r.slopes.push_back({{-a, -yg, Hg}, {a, -yg, Hg}, {a, 0, Hr}, {-a, 0, Hr}});
+  r.slopes.push_back({{a, yg, Hg}, {-a, yg, Hg}, {-a, 0, Hr}, {a, 0, Hr}});
   r.main_ridge = int(r.ridges.size());
   r.ridges.push_back({{-a, 0, Hr}, {a, 0, Hr}, 0.4, 0.5});
   for (int sx : {-1, 1})

@@ -13,6 +13,8 @@
 
 #include "library/random.hpp"
 #include "roof/component_finder.hpp"
+#include "roof/outward_heading.hpp"
+#include "roof/robust_line.hpp"
 #include "roof/roof_finder.hpp"
 #include "roof/roof_fit.hpp"
 #include "roof/top_surface.hpp"
@@ -178,24 +180,32 @@ struct RowCase {
   double solid_offset = 0;  // the solids (and what stands on them) this far beside the fitted ridge line (m)
   bool side_faces = false;  // the solids' vertical sides scanned densely (a ground station's view)
   int stray_over = -1;      // a single stray return 0.4 m over this slot's beast (a mixed pixel)
+  double beast_len = 0.16;  // the beasts' length along the ridge (m; slots 0.42 m apart)
+  bool chui_like_beast = false;  // the innermost bump the size of a beast (the chui shou unseen)
 };
 
-Cloud hip_with_row(const RoofModel& m, const RowCase& rc) {
-  Cloud c = roof_cloud(m, 5);
-  const auto ridges = ridge_lines(m, 0.05);
-  for (const RidgeLine& r : ridges) {  // ridge solids 0.35 m over the crest, 0.3 m wide
+// Ridge solids 0.35 m over every crest of m, 0.3 m wide, `offset` m beside the ridge line; their
+// vertical sides scanned too with `side_faces`.
+void add_ridge_solids(Cloud& c, const RoofModel& m, double offset, bool side_faces) {
+  for (const RidgeLine& r : ridge_lines(m, 0.05)) {
     for (double s = 0; s < r.length(); s += 0.03) {
       Vector3d d;
       const Vector3d p = r.at(s, &d);
       const Vector3d side = Vector3d(-d.y(), d.x(), 0).normalized();
       for (double l = -0.15; l <= 0.15; l += 0.03)
-        c.points.push_back((m.to_survey(p + (rc.solid_offset + l) * side + Vector3d(0, 0, 0.35)) - c.origin).cast<float>());
-      if (rc.side_faces)
+        c.points.push_back((m.to_survey(p + (offset + l) * side + Vector3d(0, 0, 0.35)) - c.origin).cast<float>());
+      if (side_faces)
         for (double z = 0; z < 0.35; z += 0.01)
           for (double l : {-0.15, 0.15})
-            c.points.push_back((m.to_survey(p + (rc.solid_offset + l) * side + Vector3d(0, 0, z)) - c.origin).cast<float>());
+            c.points.push_back((m.to_survey(p + (offset + l) * side + Vector3d(0, 0, z)) - c.origin).cast<float>());
     }
   }
+}
+
+Cloud hip_with_row(const RoofModel& m, const RowCase& rc) {
+  Cloud c = roof_cloud(m, 5);
+  add_ridge_solids(c, m, rc.solid_offset, rc.side_faces);
+  const auto ridges = ridge_lines(m, 0.05);
   const RidgeLine* hip = nullptr;
   for (const auto& r : ridges)
     if (r.kind == RidgeKind::hip && !hip) hip = &r;
@@ -209,7 +219,7 @@ Cloud hip_with_row(const RoofModel& m, const RowCase& rc) {
       }
   };
   const double pitch = 0.42;
-  for (int k : rc.slots) bump(0.55 + pitch * k, 0.16, 0.3);
+  for (int k : rc.slots) bump(0.55 + pitch * k, rc.beast_len, 0.3);
   if (rc.stray_over >= 0) {
     Vector3d d;
     const Vector3d p = hip->at(0.55 + pitch * rc.stray_over, &d);
@@ -217,7 +227,8 @@ Cloud hip_with_row(const RoofModel& m, const RowCase& rc) {
     c.points.push_back((m.to_survey(p + rc.solid_offset * side + Vector3d(0, 0, 0.35 + 0.3 + 0.4)) - c.origin).cast<float>());
   }
   const int last = rc.slots.empty() ? 0 : rc.slots.back();
-  bump(0.55 + pitch * (last + 1) + 0.15, 0.3, 0.55);           // the chui shou
+  if (rc.chui_like_beast) bump(0.55 + pitch * (last + 1), rc.beast_len, 0.3);
+  else bump(0.55 + pitch * (last + 1) + 0.15, 0.3, 0.55);  // the chui shou
   if (rc.extra_low_bump) bump(0.55 + pitch * (last + 1) + 0.8, 0.1, 0.12);  // behind it, low
   return c;
 }
@@ -416,6 +427,121 @@ TEST(ComponentFinder, AGableRidgeWithNoChuiShouIsSaid) {
   EXPECT_EQ(gables, 4);
   EXPECT_EQ(said, gables);
   for (const auto& c : s.components) EXPECT_NE(c.category, Category::chui_shou) << c.slot;
+}
+
+// A dense row (ten beasts 0.3 m long on a 0.42 m pitch) covers most of the hip: its beasts' tops
+// are the most common stretch top, but the solid is the lowest surface seen all along, so the
+// crest is still the solid's top and every beast a slot.
+TEST(ComponentFinder, CrestUnderADenseRowIsTheSolidNotTheBeasts) {
+  const RoofModel m = truth_model(RoofForm::hip, false);
+  RowCase rc{{0, 1, 2, 3, 4, 5, 6, 7, 8, 9}};
+  rc.beast_len = 0.3;
+  const ComponentSearch s = find_components(hip_with_row(m, rc), m);
+  const RidgeRow& r = row_of(s, RidgeKind::hip, 11);
+  ASSERT_GE(r.ridge, 0);
+  EXPECT_NEAR(r.crest_height_m, 0.35, 0.02);
+  EXPECT_EQ(r.grade, 9);
+  int chui = 0;
+  for (const auto& c : s.components) chui += c.ridge == r.ridge && c.category == Category::chui_shou;
+  EXPECT_EQ(chui, 1);
+}
+
+// The innermost bump the size of the row's beasts is a beast: the chui shou behind it was not
+// seen (under the upper eave of a double-eave hall), which is said, and the row keeps the bump.
+TEST(ComponentFinder, AnInnermostBumpLikeTheBeastsIsNoChuiShou) {
+  const RoofModel m = truth_model(RoofForm::hip, false);
+  RowCase rc{{0, 1, 2, 3}};
+  rc.chui_like_beast = true;
+  const ComponentSearch s = find_components(hip_with_row(m, rc), m);
+  const RidgeRow& r = row_of(s, RidgeKind::hip, 5);
+  ASSERT_GE(r.ridge, 0);
+  EXPECT_EQ(r.grade, 4);
+  bool said = false;
+  for (const auto& a : r.anomalies) said = said || a.find("no chui shou seen behind the row") != std::string::npos;
+  EXPECT_TRUE(said);
+  for (const auto& c : s.components)
+    if (c.ridge == r.ridge) {
+      EXPECT_NE(c.category, Category::chui_shou) << c.slot;
+    }
+}
+
+// A gable ridge stands on the verge of the slopes: from the gable foot up to the main ridge's
+// height, not at the skirt's height beyond the gable — whichever way the gable's place rounds
+// (so many gable runs, a centimetre apart).
+TEST(RoofModel, GableRidgesRunUpTheVergeToTheMainRidge) {
+  RoofModel m = truth_model(RoofForm::gable_hip, false);
+  for (int k = 0; k <= 60; ++k) {
+    m.gable_run = 1.9 + 0.01 * k;
+    SCOPED_TRACE(m.gable_run);
+    int gables = 0;
+    for (const RidgeLine& r : ridge_lines(m)) {
+      if (r.kind == RidgeKind::main) {
+        EXPECT_NEAR(r.points.front().z(), m.eave_z + m.rise, 1e-9);
+        EXPECT_NEAR(r.points.back().z(), m.eave_z + m.rise, 1e-9);
+      }
+      if (r.kind != RidgeKind::gable) continue;
+      ++gables;
+      const double foot_t = m.gable_run / m.end_run;  // the skirt's height fraction at the gable
+      EXPECT_NEAR(r.points.front().z(), m.eave_z + m.rise * lift_profile(foot_t, m.concavity), 1e-6);
+      EXPECT_NEAR(r.points.back().z(), m.eave_z + m.rise, 1e-9);
+      for (std::size_t i = 1; i < r.points.size(); ++i) EXPECT_GT(r.points[i].z(), r.points[i - 1].z());
+    }
+    EXPECT_EQ(gables, 4);
+  }
+}
+
+// Ridge solids stand on the creases: every crease under a solid costs the fit the same, and the
+// gable foot is the middle of that plateau, not its outer edge (a solid's half width off). The
+// tolerance is one step of the crease grid: (0.7 × end run − 0.1 × half depth) / 40.
+TEST(RoofFit, GableFootUnderItsRidgeSolidIsItsMiddle) {
+  const RoofModel t = truth_model(RoofForm::gable_hip, false);
+  Cloud c = roof_cloud(t, 4);
+  add_ridge_solids(c, t, 0.0, false);
+  const RoofFit f = fit_roof(c);
+  ASSERT_EQ(f.status, RoofFitStatus::found) << f.reason;
+  ASSERT_EQ(f.model.form, RoofForm::gable_hip) << f.reason;
+  EXPECT_NEAR(f.model.gable_run, t.gable_run, (0.7 * t.end_run - 0.1 * t.half_depth) / 40);
+}
+
+// The quantile line: under a cloud of tops (a solid's crest seen between beasts, the beasts' tops
+// 0.3 m higher on 60 % of the stretches), the 0.2 line runs along the crest, slope and all.
+TEST(RobustLine, QuantileLineRunsUnderTheShare) {
+  std::vector<Eigen::Vector2d> xy;
+  for (int i = 0; i < 200; ++i) {
+    const double x = 0.05 * i, crest = 0.35 + 0.02 * x;
+    xy.emplace_back(x, i % 5 < 3 ? crest + 0.3 : crest);
+  }
+  const RobustLine q = quantile_line(xy, 0.2, 0.1, 0.0025);
+  ASSERT_TRUE(q.ok);
+  EXPECT_NEAR(q.b, 0.02, 0.0025 / 2);  // on the slope grid
+  EXPECT_NEAR(q.at(5.0), 0.35 + 0.1, 0.0025 * 5);
+  EXPECT_FALSE(quantile_line({{0, 1}, {1, 2}}, 0.2, 0.1, 0.0025).ok);  // fewer than min_samples
+  EXPECT_FALSE(quantile_line(xy, 1.0, 0.1, 0.0025).ok);                // no share strictly inside (0, 1)
+}
+
+// The heading out of the roof: an eave tile end with the slope rising behind it faces away from
+// the slope (the grid is symmetric about it: no sideways part); a finial on an apex, the roof
+// falling away all round, and a component with too little roof seen have none.
+TEST(OutwardHeading, EaveFacesOffTheSlopeAnApexHasNone) {
+  Cloud c;
+  c.origin = Vector3d(500000, 4400000, 50);
+  for (int i = -60; i <= 60; ++i)
+    for (int j = 0; j <= 60; ++j) c.points.emplace_back(float(0.05 * i), float(0.05 * j), float(0.5 * 0.05 * j));
+  for (double z = -4; z < -0.6; z += 0.05) c.points.emplace_back(0.0f, 0.5f, float(z));  // the wall under the eave
+  const auto out = outward_heading(c, c.origin);
+  ASSERT_TRUE(out);
+  EXPECT_NEAR(out->x(), 0.0, 1e-9);
+  EXPECT_NEAR(out->y(), -1.0, 1e-9);
+  EXPECT_EQ(out->z(), 0.0);
+  Cloud apex;
+  apex.origin = c.origin;
+  for (int i = -60; i <= 60; ++i)
+    for (int j = -60; j <= 60; ++j) apex.points.emplace_back(float(0.05 * i), float(0.05 * j), float(-0.5 * 0.05 * std::max(std::abs(i), std::abs(j))));
+  EXPECT_FALSE(outward_heading(apex, apex.origin));
+  Cloud sparse;
+  sparse.origin = c.origin;
+  for (int j = 10; j < 20; ++j) sparse.points.emplace_back(0.0f, float(0.05 * j), 0.0f);
+  EXPECT_FALSE(outward_heading(sparse, sparse.origin));
 }
 
 TEST(RoofFinder, TooSparseSaysTheSpacings) {

@@ -3,10 +3,15 @@
 // (the baseline, same run) and withheld (--detect cloud). Prints per seed the fraction of true
 // components placed within LoD 300 and the false placements of both, the grade and — with the
 // roof type not given — the roof type right per building, the roof stage's share of the cloud
-// run's time, the ratio of the two runs' times and the buildings whose roof was not found. Synthesis is outside the timings.
+// run's time, the ratio of the two runs' times and the buildings whose roof was not found; and the
+// finder alone: the share of true components a cloud detection of their class finds (its box
+// centre within kFoundPlanM of the component in plan) and the detections finding none of their
+// class. Synthesis is outside the timings.
 #include <benchmark/benchmark.h>
 #include <sys/resource.h>
 
+#include <Eigen/Core>
+#include <algorithm>
 #include <chrono>
 #include <cstdlib>
 #include <filesystem>
@@ -36,6 +41,38 @@ nlohmann::ordered_json run(const fs::path& site, const fs::path& out, const jish
   return jishou::run_buildings(jishou::resolve_run_inputs(site / "complex.toml"), st);
 }
 
+constexpr double kFoundPlanM = 0.6;  // a detection finds a component of its class this near in plan (m)
+
+struct Found {
+  int found = 0, truth = 0, unmatched = 0;
+};
+
+// True components found by the building's cloud detections (nearest free one of the class first,
+// in truth order), and the detections left over.
+Found found_in_slots(const nlohmann::json& truth, const nlohmann::json& dets) {
+  Found f;
+  std::vector<std::pair<std::string, Eigen::Vector2d>> d;
+  for (const auto& x : dets["detections"]) {
+    const auto& lo = x["box"]["min"];
+    const auto& hi = x["box"]["max"];
+    d.push_back({x["class"].get<std::string>(), Eigen::Vector2d(lo[0].get<double>() + hi[0].get<double>(),
+                                                                lo[1].get<double>() + hi[1].get<double>()) / 2});
+  }
+  std::vector<bool> used(d.size(), false);
+  for (const auto& c : truth["components"]) {
+    ++f.truth;
+    const Eigen::Vector2d p(c["T"][0][3].get<double>(), c["T"][1][3].get<double>());
+    std::size_t best = d.size();
+    for (std::size_t k = 0; k < d.size(); ++k)
+      if (!used[k] && d[k].first == c["class"] && (d[k].second - p).norm() < kFoundPlanM &&
+          (best == d.size() || (d[k].second - p).norm() < (d[best].second - p).norm()))
+        best = k;
+    if (best < d.size()) used[best] = true, ++f.found;
+  }
+  f.unmatched = int(std::count(used.begin(), used.end(), false));
+  return f;
+}
+
 void BM_RoofFromCloud(benchmark::State& state) {
   const auto seed = std::uint64_t(state.range(0));
   const fs::path root = fs::temp_directory_path() / ("jishou-roof-bench-" + std::to_string(seed));
@@ -45,6 +82,7 @@ void BM_RoofFromCloud(benchmark::State& state) {
   nlohmann::ordered_json given, cloud;
   double roof_seconds = 0, given_s = 0, cloud_s = 0;
   int types_right = 0, grades_right = 0, roofs_missed = 0;
+  Found found;
   for (auto _ : state) {
     auto t0 = std::chrono::steady_clock::now();
     given = run(root / "site", root / "given", lib, jishou::DetectSource::given);
@@ -60,9 +98,12 @@ void BM_RoofFromCloud(benchmark::State& state) {
     const auto truth = nlohmann::json::parse(std::ifstream(b.dir / "truth.json"));
     if (roof.value("status", "") != "found") {  // no roof: its grade and type count as wrong
       ++roofs_missed;
+      found.truth += int(truth["components"].size());  // none of them found
       continue;
     }
     roof_seconds += roof["seconds"]["fit"].get<double>() + roof["seconds"]["components"].get<double>();
+    const Found fb = found_in_slots(truth, nlohmann::json::parse(std::ifstream(root / "cloud" / id / "cloud_detections.json")));
+    found.found += fb.found, found.truth += fb.truth, found.unmatched += fb.unmatched;
     grades_right += roof["grade"] == truth["grade"];
     // The roof type with none given: the fit's model selection alone.
     const jishou::RoofFinding f = jishou::find_roof(jishou::read_cloud(b.dir / "scan.ply"), jishou::roof_finder_settings(lib, ""));
@@ -76,6 +117,8 @@ void BM_RoofFromCloud(benchmark::State& state) {
   state.counters["cloud_false"] = ca["false_placements"].get<double>();
   state.counters["cloud_over_given_within"] = ca["placed_within_lod300"].get<double>() / std::max(1.0, ga["placed_within_lod300"].get<double>());
   state.counters["grades_right"] = grades_right;
+  state.counters["found_in_slots"] = double(found.found) / std::max(1, found.truth);
+  state.counters["found_unmatched"] = found.unmatched;
   state.counters["types_right_not_given"] = types_right;
   state.counters["buildings"] = double(rep.buildings.size());
   state.counters["roofs_not_found"] = roofs_missed;

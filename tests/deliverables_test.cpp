@@ -165,6 +165,8 @@ TEST_F(Deliverables, IfcReadsBackWithWebIfcAndEveryReferenceResolves) {
 }
 
 TEST_F(Deliverables, CityJsonPassesTheOfficialSchemas) {
+  JISHOU_REQUIRE_SHARED(shared);  // the checker reads the official schemas there
+  ASSERT_TRUE(fs::exists(shared / "data/cityjson-schemas-2.0.2")) << shared.string() << ": no data/cityjson-schemas-2.0.2";
   ASSERT_TRUE(have_node()) << "node is not on PATH: scripts/setup.sh installs it (the validators run under it)";
   for (const char* b : {"hall", "pavilion"}) {
     const auto p = placements(b);

@@ -15,6 +15,7 @@
 #include <unistd.h>
 
 #include "library/error.hpp"
+#include "tests/test_support.hpp"
 
 namespace jishou {
 namespace {
@@ -321,6 +322,8 @@ ordered_json expectation(const Scene& s, std::size_t buildings, std::size_t inst
 }
 
 TEST(ExportCityjson, OfficialSchemaAndChecks) {
+  JISHOU_REQUIRE_SHARED(shared);  // the checker reads the official schemas there
+  ASSERT_TRUE(fs::exists(shared / "data/cityjson-schemas-2.0.2")) << shared.string() << ": no data/cityjson-schemas-2.0.2";
   ASSERT_EQ(std::system("command -v node >/dev/null 2>&1"), 0) << "node is not on PATH: scripts/setup.sh installs it (the validators run under it)";
   TempDir tmp;
   Scene a("A", kOffset, 0);

@@ -34,7 +34,7 @@ constexpr double kMinConcavity = -0.5, kMaxConcavity = 0.95;
 constexpr double kMinEndRun = 0.3;        // end faces' run, fraction of the half depth
 constexpr double kMinGableRun = 0.05;     // gable-and-hip skirt run, fraction of the half depth
 // and at most this share of the end faces' run: a skirt rising most of the roof's height is a hip
-// roof (or, with a stub of a main ridge, a pyramid) and is left to those forms.
+// roof (or, with a main ridge under a metre long, a pyramid) and is left to those forms.
 constexpr double kMaxGableRunShare = 0.7;
 constexpr double kMaxUpturnM = 0.8;       // corner upturn: a few tenths of a metre on real roofs
 constexpr double kTruncateM = 0.15;        // model selection and crease search: residuals count at most this much (m)

@@ -1,11 +1,14 @@
 #include "detection/crop.hpp"
 
+#include <algorithm>
+
 namespace jishou {
 
 Cloud crop_region(const Cloud& cloud, const Region& region, const CropSettings& settings) {
   const auto [rlo, rhi] = region.bounds(0);
   const double margin = settings.margin_fraction * (rhi - rlo).maxCoeff() + settings.margin_m;
-  const auto [lo, hi] = region.bounds(margin);
+  auto [lo, hi] = region.bounds(margin);
+  if (region.floor_z) lo.z() = std::max(lo.z(), *region.floor_z);
   const Eigen::Vector3f llo = (lo - cloud.origin).cast<float>(), lhi = (hi - cloud.origin).cast<float>();
   Cloud crop;
   crop.origin = cloud.origin;

@@ -10,7 +10,8 @@ struct CropSettings {
   double margin_m = 0.05;        // … plus this (m)
 };
 
-// Points of `cloud` inside the grown region's axis-aligned bounds (same origin as `cloud`).
+// Points of `cloud` inside the grown region's axis-aligned bounds and not below its floor, where
+// it has one (same origin as `cloud`).
 Cloud crop_region(const Cloud& cloud, const Region& region, const CropSettings& settings);
 
 }  // namespace jishou

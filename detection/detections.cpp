@@ -91,7 +91,7 @@ std::vector<Detection> read_detections(const fs::path& file) {
     const std::string where = fmt::format("detection {}", i);
     if (!d.is_object()) throw DataError(file, where + ": must be an object");
     static const std::set<std::string> known = {"id", "code", "class", "confidence", "alternatives",
-                                                "box", "sphere", "image_box", "facing"};
+                                                "box", "sphere", "image_box", "facing", "floor_z"};
     for (const auto& [k, v] : d.items()) {
       (void)v;
       if (!known.count(k)) throw DataError(file, fmt::format("{}: unknown key '{}'", where, k));
@@ -146,6 +146,13 @@ std::vector<Detection> read_detections(const fs::path& file) {
       if (!r.is_number() || !(r.get<double>() > 0 && r.get<double>() <= 25))
         throw DataError(file, where + ": sphere radius must be a number in (0, 25] m");
       det.region.radius = r.get<double>();
+    }
+    if (d.contains("floor_z")) {
+      const auto& z = d["floor_z"];
+      const double top = det.region.bounds(0).second.z();
+      if (!z.is_number() || !std::isfinite(z.get<double>()) || !(z.get<double>() < top))
+        throw DataError(file, fmt::format("{}: 'floor_z' must be a number (survey z, m) below the region's top ({:.3f})", where, top));
+      det.region.floor_z = z.get<double>();
     }
     if (d.contains("facing")) {
       Eigen::Vector3d f = vec3(d["facing"], where + " facing", file);

@@ -19,6 +19,9 @@ struct Region {
   Eigen::Vector3d lo = Eigen::Vector3d::Zero(), hi = Eigen::Vector3d::Zero();  // box
   Eigen::Vector3d centre = Eigen::Vector3d::Zero();                            // sphere
   double radius = 0;
+  // Survey z of the surface the component stands on (a ridge's top): none of it lies below, so
+  // the crop leaves the points under it out. Optional ("floor_z" in the detections JSON).
+  std::optional<double> floor_z;
   // Axis-aligned bounds of the region grown by `margin` on every side.
   std::pair<Eigen::Vector3d, Eigen::Vector3d> bounds(double margin) const;
 };

@@ -48,6 +48,10 @@ constexpr double kBumpTopShare = 0.1;    // a bump's height: its point this shar
 constexpr double kChuiClearRatio = 0.6;  // an innermost bump lower than this share of the row is no chui shou
 constexpr std::size_t kChuiRowToCompare = 3;  // a chui shou is told from the row's beasts when it has this many …
 constexpr double kChuiOverRow = 1.3, kChuiLongerThanRow = 1.8;  // … standing this much taller or longer than their median
+// A ridge component's base is level (on a sloping ridge it sits on a seat): its foot is where the
+// crest under it is highest, and its floor lies kFloorUnderCrestM (the crest's noise) under that.
+constexpr double kFloorUnderCrestM = 0.0;
+constexpr double kMinBoxHeightM = 0.02;  // the floor stays this far under the box's top (m)
 
 struct FramePoint {
   Eigen::Vector3d f;    // frame coordinates
@@ -105,6 +109,7 @@ Proj project(const RidgeGeom& g, const Eigen::Vector3d& p) {
 struct CorridorPoint {
   double s, h, d, o;  // along the ridge; height over the slope junction; plan distance; signed (+ left of the ridge)
   std::size_t fp;     // index into the frame points
+  double zc = 0;      // frame z of the slope junction under it
 };
 
 struct Crest {
@@ -238,8 +243,9 @@ Crest fit_crest(const std::vector<CorridorPoint>& cp, double corridor) {
 }
 
 struct Bump {
-  double s_lo, s_hi, height;
+  double s_lo = 0, s_hi = 0, height = 0;
   std::vector<std::size_t> fps;
+  double floor = -std::numeric_limits<double>::infinity();  // frame z of the crest under its highest end
   double mid() const { return 0.5 * (s_lo + s_hi); }
 };
 
@@ -259,13 +265,14 @@ std::vector<Bump> bumps_over(std::vector<CorridorPoint> cp, const Crest& crest, 
     if (b.fps.size() >= st.min_points && b.height >= st.min_height_m) out.push_back(std::move(b));
     heights.clear();
   };
-  Bump cur{0, 0, 0, {}};
+  Bump cur;
   for (const auto& c : above) {
-    if (!cur.fps.empty() && c.s - cur.s_hi > st.gap_m) flush(cur), cur = Bump{0, 0, 0, {}};
+    if (!cur.fps.empty() && c.s - cur.s_hi > st.gap_m) flush(cur), cur = Bump{};
     if (cur.fps.empty()) cur.s_lo = c.s;
     cur.s_hi = c.s;
     heights.push_back(c.h - crest.at(c.s));
     cur.fps.push_back(c.fp);
+    cur.floor = std::max(cur.floor, c.zc + crest.at(c.s) - kFloorUnderCrestM);
   }
   if (!cur.fps.empty()) flush(cur);
   return out;
@@ -313,6 +320,14 @@ struct Finder {
   // on the ridge or hangs from the eave: the parts the search cut off), as a survey box.
   FoundComponent make(Category c, Beast b, const char* pinyin, std::string slot, const std::vector<std::size_t>& fps,
                       double height, double conf, const std::vector<Eigen::Vector3d>& extra = {}) {
+    return make(c, b, pinyin, std::move(slot), fps, height, conf, extra, std::nullopt);
+  }
+  // The same for a bump on a ridge: its box and crop start at its floor (a seat under it is not it).
+  FoundComponent make(Category c, Beast b, std::string slot, const Bump& bump) {
+    return make(c, b, "", std::move(slot), bump.fps, bump.height, slot_confidence(bump.fps.size(), st), {}, bump.floor);
+  }
+  FoundComponent make(Category c, Beast b, const char* pinyin, std::string slot, const std::vector<std::size_t>& fps,
+                      double height, double conf, const std::vector<Eigen::Vector3d>& extra, std::optional<double> floor) {
     FoundComponent fc;
     fc.category = c;
     fc.beast = b;
@@ -334,6 +349,10 @@ struct Finder {
       const Eigen::Vector3d w = m.to_survey(Eigen::Vector3d((i & 1) ? fhi.x() : flo.x(), (i & 2) ? fhi.y() : flo.y(), (i & 4) ? fhi.z() : flo.z()));
       fc.lo = fc.lo.cwiseMin(w);
       fc.hi = fc.hi.cwiseMax(w);
+    }
+    if (floor) {
+      fc.floor_z = std::min(m.to_survey(Eigen::Vector3d(flo.x(), flo.y(), *floor)).z(), fc.hi.z() - kMinBoxHeightM);
+      fc.lo.z() = std::max(fc.lo.z(), *fc.floor_z);
     }
     return fc;
   }
@@ -379,8 +398,7 @@ void assign_row(Finder& F, int ri, const RidgeLine& r, const std::vector<Bump>& 
   if (stands_out_of_row(b)) {
     const Bump chui = b.back();
     b.pop_back();
-    F.out.components.push_back(F.make(Category::chui_shou, Beast::none, "", name + " chui shou", chui.fps, chui.height,
-                                      slot_confidence(chui.fps.size(), F.st)));
+    F.out.components.push_back(F.make(Category::chui_shou, Beast::none, name + " chui shou", chui));
     F.out.components.back().ridge = ri;
     F.out.components.back().facing = F.down_ridge(r);
   } else {
@@ -423,8 +441,7 @@ void assign_row(Finder& F, int ri, const RidgeLine& r, const std::vector<Bump>& 
       break;
     }
     const Beast beast = ridge_row_order()[std::size_t(slot)].beast;
-    FoundComponent fc = F.make(Category::zou_shou, beast, "", fmt::format("{} slot {}", name, slot), row_b[i].fps,
-                               row_b[i].height, slot_confidence(row_b[i].fps.size(), F.st));
+    FoundComponent fc = F.make(Category::zou_shou, beast, fmt::format("{} slot {}", name, slot), row_b[i]);
     fc.ridge = ri;
     fc.slot_index = slot;
     fc.facing = F.down_ridge(r);
@@ -459,7 +476,7 @@ void search_ridges(Finder& F) {
     const bool under_crown = r.kind == RidgeKind::hip || r.kind == RidgeKind::gable;
     if (r.kind != RidgeKind::main && bp.s > r.length() - (under_crown ? F.st.crown_clear_m : F.st.junction_clear_m)) continue;
     if (h > (r.kind == RidgeKind::main ? F.st.max_main_height_m : F.st.max_height_m)) continue;
-    corridor[std::size_t(best)].push_back({bp.s, h, bp.d, bp.side * bp.d, k});
+    corridor[std::size_t(best)].push_back({bp.s, h, bp.d, bp.side * bp.d, k, bp.zc});
   }
   std::vector<Crest> crests;
   for (std::size_t ri = 0; ri < ridges.size(); ++ri) {
@@ -510,7 +527,7 @@ void search_ridges(Finder& F) {
           continue;
         }
         FoundComponent fc = F.make(Category::wen_shou, Beast::none, "", fmt::format("main ridge {}u end", end == 0 ? "−" : "+"),
-                                   pick->fps, pick->height, slot_confidence(pick->fps.size(), F.st));
+                                   pick->fps, pick->height, slot_confidence(pick->fps.size(), F.st));  // the ridge runs into its mouth: no floor
         fc.ridge = int(ri);
         fc.facing = end == 0 ? F.down_ridge(r) : Eigen::Vector3d(-F.down_ridge(r));  // its tail out of the ridge end
         F.out.components.push_back(std::move(fc));
@@ -520,8 +537,7 @@ void search_ridges(Finder& F) {
     } else if (bumps.empty()) {  // said, never silent: the truth of a gable-and-hip has one here
       F.out.anomalies.push_back(fmt::format("gable ridge {}: no chui shou (nothing rises above its crest, {:.2f} m)", ri, crests[ri].a));
     } else {  // gable ridge of a gable-and-hip: the chui shou at its foot
-      FoundComponent fc = F.make(Category::chui_shou, Beast::none, "", fmt::format("gable ridge {} chui shou", ri),
-                                 bumps.front().fps, bumps.front().height, slot_confidence(bumps.front().fps.size(), F.st));
+      FoundComponent fc = F.make(Category::chui_shou, Beast::none, fmt::format("gable ridge {} chui shou", ri), bumps.front());
       fc.ridge = int(ri);
       fc.facing = F.down_ridge(r);
       F.out.components.push_back(std::move(fc));

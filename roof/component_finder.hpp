@@ -54,6 +54,9 @@ struct FoundComponent {
   // Where its template's +x points (survey frame, horizontal unit): down its ridge to the outer
   // end (row, chui shou), out of the ridge end (wen shou), out of its corner or eave.
   std::optional<Eigen::Vector3d> facing;
+  // Survey z of its foot on a ridge: the crest under its highest end (its base is level), less the
+  // crest's noise; its box starts there and its crop keeps nothing lower. None at an eave or apex.
+  std::optional<double> floor_z;
 };
 
 // The row on one beast ridge.

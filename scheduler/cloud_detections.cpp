@@ -27,6 +27,7 @@ std::vector<Detection> cloud_detections(const RoofFinding& f) {
     d.region.is_box = true;
     d.region.lo = c.lo;
     d.region.hi = c.hi;
+    d.region.floor_z = c.floor_z;
     d.facing = c.facing;
     out.push_back(std::move(d));
   }
@@ -45,6 +46,7 @@ nlohmann::ordered_json cloud_detections_json(const std::vector<Detection>& dets)
     e["class"] = d.label;
     e["confidence"] = std::round(d.confidence * 1000) / 1000;
     e["box"] = {{"min", v3(d.region.lo)}, {"max", v3(d.region.hi)}};
+    if (d.region.floor_z) e["floor_z"] = *d.region.floor_z;
     if (d.facing) e["facing"] = v3(*d.facing);
     j["detections"].push_back(e);
   }

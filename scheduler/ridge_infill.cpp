@@ -45,6 +45,7 @@ struct Member {
   std::size_t det;  // index in detections
   int k;            // row position
   Vector3d centre, half;
+  std::optional<double> floor_under;  // how far its region's floor lies under its centre (m)
 };
 
 }  // namespace
@@ -62,7 +63,10 @@ std::vector<Detection> ridge_infill(const std::vector<Detection>& detections, co
     const auto [lo, hi] = detections[i].region.bounds(0);
     centres.push_back(0.5 * (lo + hi));
     const int k = row_position(detections[i], lib);
-    if (k >= 0 && k <= last) zs.push_back({i, k, 0.5 * (lo + hi), 0.5 * (hi - lo)});
+    const std::optional<double>& floor = detections[i].region.floor_z;
+    const Vector3d c = 0.5 * (lo + hi);
+    if (k >= 0 && k <= last)
+      zs.push_back({i, k, c, 0.5 * (hi - lo), floor ? std::optional<double>(c.z() - *floor) : std::nullopt});
   }
   if (int(zs.size()) < s.min_members) return out;
   // Rows: single-linkage clusters at link_factor × the median nearest-neighbour distance.
@@ -105,6 +109,12 @@ std::vector<Detection> ridge_infill(const std::vector<Detection>& detections, co
     std::vector<double> hx, hy, hz;
     for (const Member* p : m) hx.push_back(p->half.x()), hy.push_back(p->half.y()), hz.push_back(p->half.z());
     const Vector3d half(median(hx), median(hy), median(hz));
+    // A floor where every member has one: as far under the slot as the members' lie under them.
+    std::vector<double> under;
+    for (const Member* p : m)
+      if (p->floor_under) under.push_back(*p->floor_under);
+    const bool floored = !under.empty() && under.size() == m.size();
+    const double floor_under = floored ? median(under) : 0.0;
     for (int k = 0; k <= last; ++k) {
       const Vector3d q = A + double(k) * S;
       bool taken = false;
@@ -122,6 +132,7 @@ std::vector<Detection> ridge_infill(const std::vector<Detection>& detections, co
       d.region.is_box = true;
       d.region.lo = q - half;
       d.region.hi = q + half;
+      if (floored) d.region.floor_z = q.z() - floor_under;
       d.facing = facing;
       out.push_back(d);
     }

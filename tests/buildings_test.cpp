@@ -24,7 +24,9 @@
 #include "library/error.hpp"
 #include "library/catalogue.hpp"
 #include "synth/starter_library.hpp"
+#include "detection/crop.hpp"
 #include "scheduler/building_input.hpp"
+#include "scheduler/cloud_detections.hpp"
 #include "scheduler/ledger.hpp"
 #include "scheduler/run_lock.hpp"
 #include "tests/test_support.hpp"
@@ -501,6 +503,7 @@ TEST(BuildingInputs, DetectionErrorsNameTheEntry) {
   EXPECT_NEAR(d[0].facing->y(), 0.8, 1e-12);
   EXPECT_EQ(d[0].facing->z(), 0.0);
   EXPECT_FALSE(d[1].facing.has_value());
+  EXPECT_FALSE(d[0].region.floor_z.has_value());
   EXPECT_EQ(d[1].label, "long");
   EXPECT_FALSE(d[1].region.is_box);
   EXPECT_EQ(d[1].alternatives.size(), 1u);
@@ -522,6 +525,8 @@ TEST(BuildingInputs, DetectionErrorsNameTheEntry) {
       {R"({"detections":[{"code":"DGRDEZS01","confidence":0.5,"box":{"min":[0,0,0],"max":[1,1,1]},"colour":1}]})", "colour"},
       {R"({"detections":[{"code":"DGRDEZS01","confidence":0.5,"box":{"min":[0,0,0],"max":[1,1,1]},"facing":[0,0,1]}]})", "horizontal"},
       {R"({"detections":[{"code":"DGRDEZS01","confidence":0.5,"box":{"min":[0,0,0],"max":[1,1,1]},"facing":[1,0]}]})", "facing"},
+      {R"({"detections":[{"code":"DGRDEZS01","confidence":0.5,"box":{"min":[0,0,0],"max":[1,1,1]},"floor_z":"low"}]})", "floor_z"},
+      {R"({"detections":[{"code":"DGRDEZS01","confidence":0.5,"box":{"min":[0,0,0],"max":[1,1,1]},"floor_z":1}]})", "below the region's top"},
       {R"({"detections":[)", "not valid JSON"},
       {R"({"boxes":[]})", "detections"},
   };
@@ -529,6 +534,34 @@ TEST(BuildingInputs, DetectionErrorsNameTheEntry) {
     write(f, b.json);
     expect_error<DataError>([&] { read_detections(f); }, "d.json", b.needle);
   }
+}
+
+// A region's floor (the ridge top a component stands on) keeps the points under it out of the
+// crop, at survey coordinates, and survives the cloud detections' JSON to the reader unchanged.
+TEST(BuildingInputs, AFloorKeepsThePointsUnderItOutOfTheCropAndRoundTrips) {
+  Cloud c;
+  c.origin = Eigen::Vector3d(500000.0, 4400000.0, 50.0);
+  for (int i = 0; i <= 40; ++i) c.points.emplace_back(0.1f, 0.1f, float(0.01 * i));  // z 50.00 … 50.40
+  Region r;
+  r.lo = c.origin + Eigen::Vector3d(0, 0, 0.2);
+  r.hi = c.origin + Eigen::Vector3d(0.2, 0.2, 0.3);
+  const CropSettings cs{0.0, 0.1};  // grown 0.1 m: z 50.10 … 50.40 without a floor
+  EXPECT_EQ(crop_region(c, r, cs).size(), 31u);
+  r.floor_z = 50.155;  // the points at 50.16 … 50.40 stay
+  const Cloud crop = crop_region(c, r, cs);
+  ASSERT_EQ(crop.size(), 25u);
+  for (const auto& p : crop.points) EXPECT_GE(double(p.z()) + crop.origin.z(), *r.floor_z);
+  Detection d;
+  d.id = "c000";
+  d.label = "long";
+  d.confidence = 0.8;
+  d.region = r;
+  TempDir t;
+  write(t / "d.json", cloud_detections_json({d}).dump());
+  const auto back = read_detections(t / "d.json");
+  ASSERT_EQ(back.size(), 1u);
+  ASSERT_TRUE(back[0].region.floor_z.has_value());
+  EXPECT_EQ(*back[0].region.floor_z, 50.155);  // JSON keeps a double's 17 digits
 }
 
 TEST(BuildingInputs, ComplexManifestPathsAndGlobs) {

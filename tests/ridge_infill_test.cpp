@@ -73,6 +73,25 @@ TEST(RidgeInfill, FillsTheMissingPositionsOfARow) {
   }
 }
 
+// Members standing on the ridge (a floor 0.12 m under their centres) give the filled positions a
+// floor as far under theirs; one member without a floor gives none.
+TEST(RidgeInfill, AFilledPositionStandsAsTheMembersDo) {
+  std::vector<Detection> ds;
+  for (int k : {0, 1, 3}) {
+    ds.push_back(beast(k, fmt::format("d{}", k)));
+    ds.back().region.floor_z = at(k).z() - 0.12;
+  }
+  auto add = ridge_infill(ds, grade(3), starter());
+  ASSERT_EQ(add.size(), 1u);
+  ASSERT_TRUE(add[0].region.floor_z.has_value());
+  // Exact boxes: the line through them is exact, the floor to rounding.
+  EXPECT_NEAR(*add[0].region.floor_z, at(2).z() - 0.12, 1e-9);
+  ds[1].region.floor_z.reset();
+  add = ridge_infill(ds, grade(3), starter());
+  ASSERT_EQ(add.size(), 1u);
+  EXPECT_FALSE(add[0].region.floor_z.has_value());
+}
+
 TEST(RidgeInfill, LeavesOccupiedShortAndInconsistentRowsAlone) {
   std::vector<Detection> full;
   for (int k = 0; k <= 3; ++k) full.push_back(beast(k, fmt::format("d{}", k)));

@@ -182,6 +182,7 @@ struct RowCase {
   int stray_over = -1;      // a single stray return 0.4 m over this slot's beast (a mixed pixel)
   double beast_len = 0.16;  // the beasts' length along the ridge (m; slots 0.42 m apart)
   bool chui_like_beast = false;  // the innermost bump the size of a beast (the chui shou unseen)
+  bool seats = false;  // every bump level-based on a seat block standing on the solid at its high end
 };
 
 // Ridge solids 0.35 m over every crest of m, 0.3 m wide, `offset` m beside the ridge line; their
@@ -210,13 +211,18 @@ Cloud hip_with_row(const RoofModel& m, const RowCase& rc) {
   for (const auto& r : ridges)
     if (r.kind == RidgeKind::hip && !hip) hip = &r;
   auto bump = [&](double s, double len, double height) {
-    for (double a = -len / 2; a <= len / 2; a += 0.015)
-      for (double z = 0; z <= height; z += 0.015) {
-        Vector3d d;
-        const Vector3d p = hip->at(s + a, &d);
-        const Vector3d side = Vector3d(-d.y(), d.x(), 0).normalized();
-        c.points.push_back((m.to_survey(p + rc.solid_offset * side + Vector3d(0, 0, 0.35 + z)) - c.origin).cast<float>());
-      }
+    const double base = hip->at(s + len / 2).z() + 0.35;  // a seat's top: the solid's at the bump's high end
+    for (double a = -len / 2; a <= len / 2; a += 0.015) {
+      Vector3d d;
+      const Vector3d p = hip->at(s + a, &d);
+      const Vector3d side = Vector3d(-d.y(), d.x(), 0).normalized();
+      const Vector3d at = p + rc.solid_offset * side;
+      const double foot = rc.seats ? base - p.z() : 0.35;  // over the junction
+      for (double z = 0; z <= height; z += 0.015)
+        c.points.push_back((m.to_survey(at + Vector3d(0, 0, foot + z)) - c.origin).cast<float>());
+      for (double z = 0.35; rc.seats && z < foot; z += 0.015)  // the seat's sides
+        for (double l : {-0.08, 0.08}) c.points.push_back((m.to_survey(at + l * side + Vector3d(0, 0, z)) - c.origin).cast<float>());
+    }
   };
   const double pitch = 0.42;
   for (int k : rc.slots) bump(0.55 + pitch * k, rc.beast_len, 0.3);
@@ -468,6 +474,35 @@ TEST(ComponentFinder, AnInnermostBumpLikeTheBeastsIsNoChuiShou) {
 // A gable ridge stands on the verge of the slopes: from the gable foot up to the main ridge's
 // height, not at the skirt's height beyond the gable — whichever way the gable's place rounds
 // (so many gable runs, a centimetre apart).
+// A ridge component's base is level (on a seat on a sloping ridge): its floor is the crest under
+// its high end, its box starts there, and the crop keeps the solid's top and the seat's foot out.
+TEST(ComponentFinder, ARidgeComponentsFloorIsTheCrestUnderItsHighEnd) {
+  const RoofModel m = truth_model(RoofForm::hip, false);
+  RowCase rc{{0, 1, 2}};
+  rc.seats = true;
+  const ComponentSearch s = find_components(hip_with_row(m, rc), m);
+  const RidgeRow& r = row_of(s, RidgeKind::hip, 3);
+  ASSERT_GE(r.ridge, 0);
+  const RidgeLine hip = ridge_lines(m, 0.05)[std::size_t(r.ridge)];
+  int floored = 0;
+  for (const auto& c : s.components) {
+    if (c.ridge != r.ridge) continue;
+    ASSERT_TRUE(c.floor_z.has_value()) << c.slot;
+    // The crest at the bump's high end: its high end's place along the ridge from the box (the
+    // points step 1.5 cm along the ridge; the crest is fitted within a centimetre).
+    double hi_s = 0;
+    for (double t = 0; t < hip.length(); t += 0.005) {
+      const Vector3d p = m.to_survey(hip.at(t));
+      if (p.x() >= c.lo.x() - 0.01 && p.x() <= c.hi.x() + 0.01 && p.y() >= c.lo.y() - 0.01 && p.y() <= c.hi.y() + 0.01) hi_s = t;
+    }
+    const double crest_z = m.to_survey(hip.at(hi_s) + Vector3d(0, 0, 0.35)).z();
+    EXPECT_NEAR(*c.floor_z, crest_z, 0.02) << c.slot;
+    EXPECT_GE(c.lo.z(), *c.floor_z) << c.slot;  // the seat's sides under it are not the component
+    ++floored;
+  }
+  EXPECT_EQ(floored, 4);  // chui shou and the row of three
+}
+
 TEST(RoofModel, GableRidgesRunUpTheVergeToTheMainRidge) {
   RoofModel m = truth_model(RoofForm::gable_hip, false);
   for (int k = 0; k <= 60; ++k) {

@@ -7,6 +7,7 @@
 #include <limits>
 #include <map>
 #include <numeric>
+#include <optional>
 
 #include <tbb/parallel_for.h>
 
@@ -15,6 +16,7 @@
 #include <unsupported/Eigen/NumericalDiff>
 
 #include "library/log.hpp"
+#include "library/median.hpp"
 #include "roof/footprint.hpp"
 #include "roof/top_surface.hpp"
 
@@ -51,6 +53,11 @@ constexpr double kFrameMovedM = 0.01;
 constexpr double kWallSearchM = 2.0, kWallOutsideM = 0.2, kWallMiddleShare = 0.6, kUnderRoofM = 0.6;
 constexpr std::size_t kMinWallPoints = 20;
 constexpr double kWallBinM = 0.05;      // bins of the wall points' distance from the middle (m)
+
+// Round ridge (SG): see main_ridge_stand.
+constexpr double kRidgeHalfWidthM = 0.3, kRidgeMiddleShare = 0.6, kRidgeStretchM = 0.2;
+constexpr std::size_t kMinRidgeStretches = 10;
+constexpr double kRoundRidgeMaxStandM = 0.05;  // a main ridge standing lower over the crest is none: the slopes roll over (m)
 
 enum class Param { eave_z, rise, concavity, upturn, end_run, gable_run, lower_eave_z, lower_slope, lower_curve, yaw, shift_u, shift_v };
 
@@ -282,6 +289,24 @@ std::vector<Candidate> candidates_for(const RoofModel& base, bool double_possibl
   return out;
 }
 
+// How high a main ridge stands over the gable roof's crest: the median over kRidgeStretchM
+// stretches of its middle kRidgeMiddleShare (clear of the wen shou) of the points' median height
+// within kRidgeHalfWidthM of the crest line, over the model there (a solid's top fills most of
+// that width; a stray return or a crown over the roof does not move a median). None with fewer
+// than kMinRidgeStretches stretches seen.
+std::optional<double> main_ridge_stand(const RoofModel& m, const std::vector<Eigen::Vector3d>& all_uvz) {
+  std::map<int, std::vector<double>> heights;
+  const double half = kRidgeMiddleShare * m.main_ridge_half();
+  for (const auto& p : all_uvz)
+    if (std::abs(p.y()) <= kRidgeHalfWidthM && std::abs(p.x()) <= half)
+      heights[int(std::floor(p.x() / kRidgeStretchM))].push_back(p.z() - m.height(p.x(), 0.0));
+  if (heights.size() < kMinRidgeStretches) return std::nullopt;
+  std::vector<double> v;
+  for (auto& [k, h] : heights) v.push_back(median(std::move(h)));
+  log_debug("main ridge stand: {} stretches, median {:.3f} m", v.size(), median(v));
+  return median(v);
+}
+
 // SO (roof overhangs its gable walls) or SF: where the gable walls stand under the roof ends.
 // Wall points: within kWallSearchM inside (kWallOutsideM outside) the roof's end, over its middle
 // kWallMiddleShare, above the eave and at least kUnderRoofM under the roof: an SO roof's
@@ -509,7 +534,14 @@ RoofFit fit_roof(const Cloud& cloud, const RoofFitSettings& st) {
     std::vector<Eigen::Vector3d> all;  // every point, not only the top: the walls stand under the roof
     all.reserve(top.points.size());
     for (const auto& q : top.points) all.push_back(fit.model.to_frame(top.origin + q));
-    fit.model.roof_type = gable_subtype(fit.model, all, st, note);
+    const std::optional<double> stand = main_ridge_stand(fit.model, all);
+    if (stand && *stand < kRoundRidgeMaxStandM) {
+      fit.model.roof_type = "SG";
+      note = fmt::format("no main ridge over the crest (the highest points {:+.2f} m over it): a round ridge", *stand);
+    } else {
+      fit.model.roof_type = gable_subtype(fit.model, all, st, note);
+      if (stand) note += fmt::format("; a main ridge {:.2f} m over the crest", *stand);
+    }
   }
   else if (!st.roof_type.empty())
     fit.model.roof_type = st.roof_type;

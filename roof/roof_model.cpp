@@ -44,6 +44,8 @@ bool is_double_eave(const std::string& rt) { return !rt.empty() && rt[0] == 'D';
 
 double lift_profile(double t, double c) { return t + c * (t * t - t); }
 
+bool RoofModel::has_main_ridge() const { return form != RoofForm::pyramid && roof_type != "SG"; }
+
 double RoofModel::main_ridge_half() const {
   switch (form) {
     case RoofForm::gable: return half_length;
@@ -157,7 +159,7 @@ RidgeLine crest(RidgeKind kind, bool row, const Eigen::Vector2d& p0, const Eigen
 std::vector<RidgeLine> ridge_lines(const RoofModel& m, double step) {
   std::vector<RidgeLine> out;
   const double X = m.half_length, Y = m.half_depth, mr = m.main_ridge_half();
-  if (m.form != RoofForm::pyramid) out.push_back(crest(RidgeKind::main, false, {-mr, 0}, {mr, 0}, step, m));
+  if (m.has_main_ridge()) out.push_back(crest(RidgeKind::main, false, {-mr, 0}, {mr, 0}, step, m));
   for (int sx : {-1, 1})
     for (int sy : {-1, 1}) {
       const Eigen::Vector2d corner(sx * X, sy * Y);

@@ -44,6 +44,7 @@ struct RoofModel {
   Eigen::Vector3d to_frame(const Eigen::Vector3d& survey) const;
   Eigen::Vector3d to_survey(const Eigen::Vector3d& frame) const;
   double main_ridge_half() const;   // |u| of the main ridge ends (0 for a pyramid)
+  bool has_main_ridge() const;      // none over a pyramid's apex or a round ridge's roll (SG, 卷棚)
 };
 
 // The fraction of the upper eave's smaller half size over which a corner's upturn fades out.

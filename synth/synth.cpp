@@ -199,23 +199,47 @@ void pyramid_roof(Roof& r, const Dims& d) {
   r.extent = Vector3d(x, y, Ha);
 }
 
-// Gable roofs (SO overhanging, SG round ridge, SF flush): two slopes, gable ridges on the four
-// gable edges (outer end at the eave).
-void gable_roof(Roof& r, const Dims& d, double overhang) {
-  const double x = d.L / 2 + overhang, y = d.D / 2, Hr = d.He + y * std::tan(d.pitch);
-  r.slopes.push_back({{-x, -y, d.He}, {x, -y, d.He}, {x, 0, Hr}, {-x, 0, Hr}});
-  r.slopes.push_back({{x, y, d.He}, {-x, y, d.He}, {-x, 0, Hr}, {x, 0, Hr}});
+// The round ridge of an SG roof (卷棚): the slopes stop this far either side of the crest line
+// and roll over it on an arc tangent to both, in kRollPieces flat strips; no main ridge (m).
+constexpr double kRollHalfWidthM = 0.35;
+constexpr int kRollPieces = 6;
+
+// Gable roofs (SO overhanging, SF flush, SG flush with a round ridge): two slopes, gable ridges
+// on the four gable edges (outer end at the eave); a main ridge on the sharp crest, or the roll
+// with the gable ridges' pairs joined over it.
+void gable_roof(Roof& r, const Dims& d, double overhang, bool round) {
+  const double x = d.L / 2 + overhang, y = d.D / 2, t = std::tan(d.pitch), Hr = d.He + y * t;
+  const double c = round ? kRollHalfWidthM : 0.0, zt = Hr - c * t;  // where the slopes stop
+  r.slopes.push_back({{-x, -y, d.He}, {x, -y, d.He}, {x, -c, zt}, {-x, -c, zt}});
+  r.slopes.push_back({{x, y, d.He}, {-x, y, d.He}, {-x, c, zt}, {x, c, zt}});
+  double top = Hr;
+  if (round) {
+    const double R = c / std::sin(d.pitch), z0 = zt - R * std::cos(d.pitch);  // the arc's radius and centre
+    auto arc = [&](int k) {
+      const double a = d.pitch * (2.0 * k / kRollPieces - 1);
+      return Vector2d(R * std::sin(a), z0 + R * std::cos(a));
+    };
+    for (int k = 0; k < kRollPieces; ++k) {
+      const Vector2d p = arc(k), q = arc(k + 1);
+      r.slopes.push_back({{-x, p.x(), p.y()}, {x, p.x(), p.y()}, {x, q.x(), q.y()}, {-x, q.x(), q.y()}});
+    }
+    top = z0 + R;
+  }
   const double xw = d.L / 2;
-  r.slopes.push_back({{xw, -y + 0.6, d.He}, {xw, y - 0.6, d.He}, {xw, 0, Hr - 0.3}});  // gable walls
-  r.slopes.push_back({{-xw, y - 0.6, d.He}, {-xw, -y + 0.6, d.He}, {-xw, 0, Hr - 0.3}});
-  r.main_ridge = int(r.ridges.size());
-  r.ridges.push_back({{-x + 0.2, 0, Hr}, {x - 0.2, 0, Hr}, 0.4, 0.5});
-  for (int sx : {-1, 1})
+  r.slopes.push_back({{xw, -y + 0.6, d.He}, {xw, y - 0.6, d.He}, {xw, 0, top - 0.3}});  // gable walls
+  r.slopes.push_back({{-xw, y - 0.6, d.He}, {-xw, -y + 0.6, d.He}, {-xw, 0, top - 0.3}});
+  if (!round) {
+    r.main_ridge = int(r.ridges.size());
+    r.ridges.push_back({{-x + 0.2, 0, Hr}, {x - 0.2, 0, Hr}, 0.4, 0.5});
+  }
+  for (int sx : {-1, 1}) {
     for (int sy : {-1, 1}) {
       r.beast_ridges.push_back(int(r.ridges.size()));
-      r.ridges.push_back({{sx * (x - 0.2), sy * y, d.He}, {sx * (x - 0.2), 0, Hr}});
+      r.ridges.push_back({{sx * (x - 0.2), sy * y, d.He}, {sx * (x - 0.2), round ? sy * c : 0.0, zt}});
     }
-  r.extent = Vector3d(x, y, Hr);
+    if (round) r.ridges.push_back({{sx * (x - 0.2), -c, zt}, {sx * (x - 0.2), c, zt}});  // over the roll
+  }
+  r.extent = Vector3d(x, y, top);
 }
 
 // The lower skirt of a double-eave roof: from the lower eave rectangle up to the upper walls; its
@@ -282,7 +306,7 @@ Roof build_roof(const std::string& type, int grade, double S, CounterRng& rng) {
   if (hip_form) hip_roof(r, up);
   else if (gh_form) gable_hip_roof(r, up);
   else if (pyr) pyramid_roof(r, up);
-  else gable_roof(r, up, form == 'O' ? 0.5 : 0.0);
+  else gable_roof(r, up, form == 'O' ? 0.5 : 0.0, form == 'G');
   r.bands.push_back(band_of(up, r.extent.z(), !gable, rng));
   add_eaves_of(r, up, gable, gable ? 2 : 1);
   if (!gable) add_corners_of(r, up);

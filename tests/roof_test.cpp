@@ -75,6 +75,9 @@ Cloud roof_cloud(const RoofModel& m, std::uint64_t seed) {
   return c;
 }
 
+// Ridge solids 0.35 m over every crest (defined with the ridge-row cases below).
+void add_ridge_solids(Cloud& c, const RoofModel& m, double offset, bool side_faces);
+
 // Derived tolerances: the eave edges come from the outermost points (one spacing), heights from
 // thousands of points with kNoise noise (the 举架 profile fixes them to well under a centimetre).
 void expect_recovered(const RoofModel& t, const RoofFit& f) {
@@ -132,6 +135,7 @@ TEST(RoofFit, GableWallsInsideTheEndsAreSOFlushAreSFBargeboardsAside) {
   for (double inset : {0.4, 0.0}) {
     SCOPED_TRACE(inset);
     Cloud c = roof_cloud(t, 7);
+    add_ridge_solids(c, t, 0.0, false);  // a main ridge on the crest: no round ridge (SG)
     for (int sx : {-1, 1})
       for (double v = -0.55 * t.half_depth; v <= 0.55 * t.half_depth; v += 0.05) {
         const double top = t.height(sx * (t.half_length - 1e-6), v);
@@ -145,6 +149,31 @@ TEST(RoofFit, GableWallsInsideTheEndsAreSOFlushAreSFBargeboardsAside) {
     ASSERT_EQ(f.status, RoofFitStatus::found) << f.reason;
     EXPECT_EQ(f.model.roof_type, inset > 0 ? "SO" : "SF") << f.reason;
   }
+}
+
+// A gable roof whose slopes roll over the crest (its points up to 0.35 m either side of the crest
+// line lie 5–15 cm under the sharp crest) and stand no main ridge is SG; the same roof with its
+// ridge solids is not. The slopes' fit is the same: only the roof type changes.
+TEST(RoofFit, ARoundRidgeIsSGAMainRidgeOverTheCrestIsNot) {
+  const RoofModel t = truth_model(RoofForm::gable, false);
+  Cloud round = roof_cloud(t, 9);
+  const double apex = t.height(0, 0);
+  for (auto& p : round.points) {
+    const Vector3d f = t.to_frame(round.origin + p.cast<double>());
+    if (std::abs(f.y()) < 0.35)
+      p = (t.to_survey(Vector3d(f.x(), f.y(), std::min(f.z(), apex - 0.05 - 0.3 * (0.35 - std::abs(f.y()))))) - round.origin).cast<float>();
+  }
+  const RoofFit f = fit_roof(round);
+  ASSERT_EQ(f.status, RoofFitStatus::found) << f.reason;
+  EXPECT_EQ(f.model.roof_type, "SG") << f.reason;
+  EXPECT_NE(f.reason.find("no main ridge over the crest"), std::string::npos) << f.reason;
+  for (const RidgeLine& r : ridge_lines(f.model)) EXPECT_NE(r.kind, RidgeKind::main);
+  Cloud sharp = roof_cloud(t, 9);
+  add_ridge_solids(sharp, t, 0.0, false);
+  const RoofFit g = fit_roof(sharp);
+  ASSERT_EQ(g.status, RoofFitStatus::found) << g.reason;
+  EXPECT_NE(g.model.roof_type, "SG") << g.reason;
+  EXPECT_NE(g.reason.find("a main ridge 0.3"), std::string::npos) << g.reason;  // 0.35 m over the crest, less the median's share of slope
 }
 
 TEST(RoofFit, GivenTypeIsUsedAndAContradictionSaid) {
@@ -606,6 +635,28 @@ TEST(RoofFinder, SameResultAtAnyThreadCount) {
 // End to end: a synthetic building with its detections withheld (building.toml names only the
 // cloud) runs from the cloud alone; a ground plane fails with "no roof found" and exit 65. The
 // dense survey without trees: the finder on realistic surveys is measured by perf/roof_bench.
+// A synthetic round-ridge hall (卷棚: no main ridge, no wen shou) is told from a flush gable by
+// its cloud alone, and its finder looks for no wen shou.
+TEST(RoofCli, ARoundRidgeHallIsSGAFlushGableIsNot) {
+  const jishou::test::TempDir tmp;
+  for (const char* type : {"SG", "SF"}) {
+    SCOPED_TRACE(type);
+    const fs::path d = tmp.path() / type;
+    ASSERT_EQ(jishou::test::run_cli(fmt::format("synth --roof-type {} --grade 1 --seed 8 --id hall --out '{}'", type, d.string())).exit_code, 0);
+    const auto truth = nlohmann::json::parse(std::ifstream(d / "truth.json"));
+    int wen = 0;
+    for (const auto& c : truth["components"]) wen += c["class"] == "wenshou";
+    EXPECT_EQ(wen, std::string(type) == "SG" ? 0 : 2);
+    const jishou::test::CliResult r = jishou::test::run_cli(fmt::format("roof '{}' --out '{}' --json", (d / "scan.ply").string(), (d / "roof").string()));
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    const auto roof = nlohmann::json::parse(std::ifstream(d / "roof/roof.json"));
+    EXPECT_EQ(roof["roof"]["roof_type"], type) << roof["reason"];
+    int main_ridges = 0;
+    for (const auto& ri : roof["roof"]["ridges"]) main_ridges += ri["kind"] == "main";
+    EXPECT_EQ(main_ridges, std::string(type) == "SG" ? 0 : 1);
+  }
+}
+
 TEST(RoofCli, CloudOnlyBuildingRunsEndToEnd) {
   const jishou::test::TempDir tmp;
   const fs::path dir = tmp.path();
@@ -623,9 +674,9 @@ TEST(RoofCli, CloudOnlyBuildingRunsEndToEnd) {
   const auto& acc = pj["accuracy"];
   EXPECT_EQ(acc["false_placements"], 0) << acc.dump();
   EXPECT_EQ(acc["misplaced"], 0) << acc.dump();
-  // Measured: 16 of 21 (the beasts' boxes from the cloud take in their seat blocks, and five fits
-  // run to the scale bound and are rejected); the floor leaves a margin.
-  EXPECT_GE(acc["placed_within_lod300"].get<int>(), int(0.7 * acc["truth_components"].get<int>())) << acc.dump();
+  // Measured: 19 of 21 (16 before the crop floors, when the beasts' boxes and crops took in their
+  // seat blocks and the ridge's top and five fits ran to the scale bound); the bound leaves two.
+  EXPECT_GE(acc["placed_within_lod300"].get<int>(), int(0.8 * acc["truth_components"].get<int>())) << acc.dump();
   EXPECT_TRUE(fs::exists(dir / "out/hall/roof.json"));
   EXPECT_TRUE(fs::exists(dir / "out/hall/cloud_detections.json"));
   {  // every ridge and corner component carries its heading: horizontal, unit, out of the building

@@ -53,6 +53,8 @@ constexpr double kFrameMovedM = 0.01;
 constexpr double kWallSearchM = 2.0, kWallOutsideM = 0.2, kWallMiddleShare = 0.6, kUnderRoofM = 0.6;
 constexpr std::size_t kMinWallPoints = 20;
 constexpr double kWallBinM = 0.05;      // bins of the wall points' distance from the middle (m)
+constexpr double kWallEndShare = 0.1;   // an end's wall face holds this share of the other end's points
+constexpr double kWallMinWidthM = 1.0, kWallMinHeightM = 0.5;  // a wall's face reaches this far across and up (m)
 
 // Round ridge (SG): see main_ridge_stand.
 constexpr double kRidgeHalfWidthM = 0.3, kRidgeMiddleShare = 0.6, kRidgeStretchM = 0.2;
@@ -307,33 +309,69 @@ std::optional<double> main_ridge_stand(const RoofModel& m, const std::vector<Eig
   return median(v);
 }
 
+// Wall points in one kWallBinM bin of their distance from the middle: how many, and how far they
+// reach across the roof and up.
+struct WallBin {
+  std::size_t n = 0;
+  double v_lo = INFINITY, v_hi = -INFINITY, z_lo = INFINITY, z_hi = -INFINITY;
+  void add(const Eigen::Vector3d& p) {
+    ++n;
+    v_lo = std::min(v_lo, p.y()), v_hi = std::max(v_hi, p.y()), z_lo = std::min(z_lo, p.z()), z_hi = std::max(z_hi, p.z());
+  }
+  void add(const WallBin& o) {
+    n += o.n;
+    v_lo = std::min(v_lo, o.v_lo), v_hi = std::max(v_hi, o.v_hi), z_lo = std::min(z_lo, o.z_lo), z_hi = std::max(z_hi, o.z_hi);
+  }
+};
+
+struct WallFace {
+  std::optional<double> at;  // distance from the middle (m); none when no wall is seen
+  std::size_t points = 0;
+};
+
+// A wall's face: the densest bin with its neighbours, at their weighted middle, when they hold
+// kMinWallPoints reaching kWallMinWidthM across and kWallMinHeightM up (a wall is a plane; a
+// column, a trunk or a few stray returns are none).
+WallFace wall_face(const std::map<int, WallBin>& bins) {
+  if (bins.empty()) return {};
+  const auto d = std::max_element(bins.begin(), bins.end(), [](const auto& x, const auto& y) { return x.second.n < y.second.n; });
+  WallBin all;
+  double sum = 0;
+  for (int k = d->first - 1; k <= d->first + 1; ++k)
+    if (const auto it = bins.find(k); it != bins.end()) all.add(it->second), sum += double(it->second.n) * (k + 0.5) * kWallBinM;
+  const bool wall = all.n >= kMinWallPoints && all.v_hi - all.v_lo >= kWallMinWidthM && all.z_hi - all.z_lo >= kWallMinHeightM;
+  return {wall ? std::optional<double>(sum / double(all.n)) : std::nullopt, all.n};
+}
+
 // SO (roof overhangs its gable walls) or SF: where the gable walls stand under the roof ends.
 // Wall points: within kWallSearchM inside (kWallOutsideM outside) the roof's end, over its middle
 // kWallMiddleShare, above the eave and at least kUnderRoofM under the roof: an SO roof's
-// bargeboards hang at its verge that deep and are no wall.
+// bargeboards hang at its verge that deep and are no wall. With both ends' walls seen the
+// overhang is the roof's half length less half the walls' distance apart, which a frame shifted
+// along the ridge leaves alone; with one, its face's distance from the middle.
 std::string gable_subtype(const RoofModel& m, const std::vector<Eigen::Vector3d>& all_uvz, const RoofFitSettings& st,
                           std::string& note) {
-  std::vector<double> wall;
+  std::array<std::map<int, WallBin>, 2> bins;  // the −u and +u ends
+  std::map<int, WallBin> both;
   for (const auto& p : all_uvz) {
     const double a = std::abs(p.x());
     if (a < m.half_length - kWallSearchM || a > m.half_length + kWallOutsideM || std::abs(p.y()) > kWallMiddleShare * m.half_depth)
       continue;
     const double h = m.height(std::min(a, m.half_length - 1e-6), p.y());
-    if (p.z() > m.eave_z && p.z() < h - kUnderRoofM) wall.push_back(a);
+    if (!(p.z() > m.eave_z && p.z() < h - kUnderRoofM)) continue;
+    const int k = int(std::floor(a / kWallBinM));
+    bins[p.x() > 0][k].add(p);
+    both[k].add(p);
   }
-  if (wall.size() < kMinWallPoints) {
+  const WallFace lo = wall_face(bins[0]), hi = wall_face(bins[1]), any = wall_face(both);
+  // Both ends seen: each face holds kWallEndShare of the other's points.
+  const bool two = lo.at && hi.at && std::min(lo.points, hi.points) >= kWallEndShare * double(std::max(lo.points, hi.points));
+  if (!two && !any.at) {
     note = "gable walls not seen: SO assumed (SO, SF and SG differ there)";
     return "SO";
   }
-  std::sort(wall.begin(), wall.end());
-  // The wall's face: the densest kWallBinM bin of the points' distance from the middle (a wall
-  // is a plane; bargeboards, clutter and stray returns spread).
-  std::map<int, std::size_t> bins;
-  for (double a : wall) ++bins[int(std::floor(a / kWallBinM))];
-  const auto densest = std::max_element(bins.begin(), bins.end(), [](const auto& x, const auto& y) { return x.second < y.second; });
-  const double xw = (densest->first + 0.5) * kWallBinM;
-  const double overhang = m.half_length - xw;
-  note = fmt::format("roof overhangs its gable walls by {:.2f} m", overhang);
+  const double overhang = m.half_length - (two ? 0.5 * (*lo.at + *hi.at) : *any.at);
+  note = fmt::format("roof overhangs its gable walls by {:.2f} m{}", overhang, two ? "" : " (one end's wall seen)");
   return overhang > st.so_overhang_m ? "SO" : "SF";
 }
 
@@ -537,7 +575,7 @@ RoofFit fit_roof(const Cloud& cloud, const RoofFitSettings& st) {
     const std::optional<double> stand = main_ridge_stand(fit.model, all);
     if (stand && *stand < kRoundRidgeMaxStandM) {
       fit.model.roof_type = "SG";
-      note = fmt::format("no main ridge over the crest (the highest points {:+.2f} m over it): a round ridge", *stand);
+      note = fmt::format("no main ridge over the crest (the points along it lie {:.2f} m under it): a round ridge", -*stand);
     } else {
       fit.model.roof_type = gable_subtype(fit.model, all, st, note);
       if (stand) note += fmt::format("; a main ridge {:.2f} m over the crest", *stand);

@@ -18,7 +18,7 @@ struct RoofFitSettings {
   double top_layer_m = 0.3;          // points this far below their cell's top still belong to the top (m)
   double huber_m = 0.03;             // Huber threshold of the surface fit (m)
   double min_step_m = 1.0;           // height step that marks an upper eave over a lower skirt (m)
-  double so_overhang_m = 0.25;       // a gable roof overhanging its gable walls by more is SO, else SF (m)
+  double so_overhang_m = 0.15;       // a gable roof overhanging its gable walls by more is SO, else SF (a flush gable never does) (m)
   double inlier_m = 0.1;             // roof points within this of the model enter the RMS (m)
   double ridge_clear_m = 0.5;        // points this near a ridge (plan) are ridge, not slope (m)
   std::size_t max_fit_points = 12000;  // surface-fit sample (every k-th top point)

@@ -75,8 +75,9 @@ Cloud roof_cloud(const RoofModel& m, std::uint64_t seed) {
   return c;
 }
 
-// Ridge solids 0.35 m over every crest (defined with the ridge-row cases below).
-void add_ridge_solids(Cloud& c, const RoofModel& m, double offset, bool side_faces);
+// Ridge solids 0.35 m over every crest, or over the main ridge only (defined with the ridge-row
+// cases below).
+void add_ridge_solids(Cloud& c, const RoofModel& m, double offset, bool side_faces, bool main_only = false);
 
 // Derived tolerances: the eave edges come from the outermost points (one spacing), heights from
 // thousands of points with kNoise noise (the 举架 profile fixes them to well under a centimetre).
@@ -130,25 +131,51 @@ TEST(RoofFit, SlopesFixTheAxisWhenAnEaveEdgeIsPulled) {
 
 // SO or SF by where the gable walls stand: walls 0.4 m inside the roof's ends with bargeboards
 // hanging 0.4 m at the verge (which are no wall) make SO; walls flush with the ends make SF.
+// The walls also tell SO from SF where the fitted frame sits 0.18 m along the ridge from the walls'
+// middle (clutter at one end pulls a footprint's end edge): the overhang is the roof's half
+// length less half the walls' distance apart, whichever end's wall is scanned the denser.
 TEST(RoofFit, GableWallsInsideTheEndsAreSOFlushAreSFBargeboardsAside) {
   const RoofModel t = truth_model(RoofForm::gable, false);
-  for (double inset : {0.4, 0.0}) {
-    SCOPED_TRACE(inset);
-    Cloud c = roof_cloud(t, 7);
-    add_ridge_solids(c, t, 0.0, false);  // a main ridge on the crest: no round ridge (SG)
-    for (int sx : {-1, 1})
-      for (double v = -0.55 * t.half_depth; v <= 0.55 * t.half_depth; v += 0.05) {
-        const double top = t.height(sx * (t.half_length - 1e-6), v);
-        for (double z = 0; z < top - 0.1; z += 0.05)  // the gable wall, up under the roof
-          c.points.push_back((t.to_survey(Vector3d(sx * (t.half_length - inset), v, z)) - c.origin).cast<float>());
-        if (inset > 0)
-          for (double z = top - 0.4; z < top - 0.05; z += 0.03)  // the bargeboard at the verge
-            c.points.push_back((t.to_survey(Vector3d(sx * (t.half_length - 0.02), v, z)) - c.origin).cast<float>());
+  for (double shift : {0.0, 0.18})
+    for (double inset : {0.4, 0.0}) {
+      SCOPED_TRACE(fmt::format("inset {} shift {}", inset, shift));
+      Cloud c = roof_cloud(t, 7);
+      add_ridge_solids(c, t, 0.0, false, true);  // a main ridge on the crest: no round ridge (SG)
+      for (int sx : {-1, 1}) {
+        const double step = sx < 0 ? 0.03 : 0.05;  // the −u wall (the inner one when shifted) scanned the denser
+        for (double v = -0.55 * t.half_depth; v <= 0.55 * t.half_depth; v += step) {
+          const double top = t.height(sx * (t.half_length - 1e-6), v);
+          for (double z = 0; z < top - 0.1; z += step)  // the gable wall, up under the roof
+            c.points.push_back((t.to_survey(Vector3d(sx * (t.half_length - inset) + shift, v, z)) - c.origin).cast<float>());
+          if (inset > 0)
+            for (double z = top - 0.4; z < top - 0.05; z += 0.03)  // the bargeboard at the verge
+              c.points.push_back((t.to_survey(Vector3d(sx * (t.half_length - 0.02), v, z)) - c.origin).cast<float>());
+        }
       }
-    const RoofFit f = fit_roof(c);
-    ASSERT_EQ(f.status, RoofFitStatus::found) << f.reason;
-    EXPECT_EQ(f.model.roof_type, inset > 0 ? "SO" : "SF") << f.reason;
+      const RoofFit f = fit_roof(c);
+      ASSERT_EQ(f.status, RoofFitStatus::found) << f.reason;
+      EXPECT_EQ(f.model.roof_type, inset > 0 ? "SO" : "SF") << f.reason;
+    }
+}
+
+// A flush gable whose −u wall is hidden and whose −u end holds a dense column 0.8 m inside it (a
+// narrow plane, as a column or a trunk is) is SF by its +u wall alone: the column is no wall.
+TEST(RoofFit, AColumnAtAGableEndIsNoWall) {
+  const RoofModel t = truth_model(RoofForm::gable, false);
+  Cloud c = roof_cloud(t, 7);
+  add_ridge_solids(c, t, 0.0, false, true);
+  for (double v = -0.55 * t.half_depth; v <= 0.55 * t.half_depth; v += 0.05) {
+    const double top = t.height(t.half_length - 1e-6, v);
+    for (double z = 0; z < top - 0.1; z += 0.05)
+      c.points.push_back((t.to_survey(Vector3d(t.half_length, v, z)) - c.origin).cast<float>());
   }
+  for (double v = -0.1; v <= 0.1; v += 0.01)
+    for (double z = 0; z < t.eave_z + 1.5; z += 0.01)
+      c.points.push_back((t.to_survey(Vector3d(-(t.half_length - 0.8), v, z)) - c.origin).cast<float>());
+  const RoofFit f = fit_roof(c);
+  ASSERT_EQ(f.status, RoofFitStatus::found) << f.reason;
+  EXPECT_EQ(f.model.roof_type, "SF") << f.reason;
+  EXPECT_NE(f.reason.find("one end's wall seen"), std::string::npos) << f.reason;
 }
 
 // A gable roof whose slopes roll over the crest (its points up to 0.35 m either side of the crest
@@ -215,9 +242,10 @@ struct RowCase {
 };
 
 // Ridge solids 0.35 m over every crest of m, 0.3 m wide, `offset` m beside the ridge line; their
-// vertical sides scanned too with `side_faces`.
-void add_ridge_solids(Cloud& c, const RoofModel& m, double offset, bool side_faces) {
+// vertical sides scanned too with `side_faces`; only the main ridge's with `main_only`.
+void add_ridge_solids(Cloud& c, const RoofModel& m, double offset, bool side_faces, bool main_only) {
   for (const RidgeLine& r : ridge_lines(m, 0.05)) {
+    if (main_only && r.kind != RidgeKind::main) continue;
     for (double s = 0; s < r.length(); s += 0.03) {
       Vector3d d;
       const Vector3d p = r.at(s, &d);

@@ -6,7 +6,10 @@
 // run's time, the ratio of the two runs' times and the buildings whose roof was not found; and the
 // finder alone: the share of true components a cloud detection of their class finds (its box
 // centre within kFoundPlanM of the component in plan) and the detections finding none of their
-// class. Synthesis is outside the timings.
+// class; and beside them OpenCV's point-pair-feature detector (perf/ppf_peer.hpp) given the crop
+// boxing each true component: its fraction within LoD 300, its fraction near (box centre within
+// 0.1 m) and its time over the cloud run's (it runs on one thread, the run on two). Synthesis is
+// outside the timings.
 #include <benchmark/benchmark.h>
 #include <sys/resource.h>
 
@@ -19,6 +22,7 @@
 #include <sstream>
 
 #include "engine/cloud_io.hpp"
+#include "perf/ppf_peer.hpp"
 #include "roof/roof_finder.hpp"
 #include "scheduler/cloud_detections.hpp"
 #include "scheduler/run.hpp"
@@ -83,6 +87,7 @@ void BM_RoofFromCloud(benchmark::State& state) {
   double roof_seconds = 0, given_s = 0, cloud_s = 0;
   int types_right = 0, grades_right = 0, roofs_missed = 0;
   Found found;
+  jishou::PpfPeerResult peer;
   for (auto _ : state) {
     auto t0 = std::chrono::steady_clock::now();
     given = run(root / "site", root / "given", lib, jishou::DetectSource::given);
@@ -109,6 +114,11 @@ void BM_RoofFromCloud(benchmark::State& state) {
     const jishou::RoofFinding f = jishou::find_roof(jishou::read_cloud(b.dir / "scan.ply"), jishou::roof_finder_settings(lib, ""));
     types_right += f.fit.model.roof_type == truth["roof_type"].get<std::string>();
   }
+  jishou::PpfPeer ppf(lib);
+  for (const auto& b : rep.buildings) {  // the generic peer, given the crop boxing each true component
+    const jishou::PpfPeerResult p = ppf.building(b.dir);
+    peer.truth += p.truth, peer.within_lod300 += p.within_lod300, peer.near += p.near, peer.seconds += p.seconds;
+  }
   const auto& ga = given["accuracy"];
   const auto& ca = cloud["accuracy"];
   state.counters["given_within_lod300"] = ga["fraction_within_lod300"].get<double>();
@@ -124,6 +134,9 @@ void BM_RoofFromCloud(benchmark::State& state) {
   state.counters["roofs_not_found"] = roofs_missed;
   state.counters["roof_stage_share"] = roof_seconds / std::max(cloud_s, 1e-9);
   state.counters["cloud_over_given_time"] = cloud_s / std::max(given_s, 1e-9);
+  state.counters["ppf_within_lod300"] = double(peer.within_lod300) / std::max(1, peer.truth);
+  state.counters["ppf_near_10cm"] = double(peer.near) / std::max(1, peer.truth);
+  state.counters["ppf_over_cloud_time"] = peer.seconds / std::max(cloud_s, 1e-9);
   rusage ru{};
   getrusage(RUSAGE_SELF, &ru);
   state.counters["peak_rss_mb"] = double(ru.ru_maxrss) / 1024.0;

@@ -7,6 +7,7 @@ PKGS=(
   build-essential cmake ninja-build pkg-config git
   libembree-dev libtbb-dev libeigen3-dev
   libopencv-core-dev libopencv-imgproc-dev libopencv-imgcodecs-dev libopencv-dnn-dev
+  libopencv-contrib-dev
   libopenimageio-dev openimageio-tools
   ocl-icd-opencl-dev opencl-c-headers opencl-clhpp-headers pocl-opencl-icd clinfo
   libnanoflann-dev nlohmann-json3-dev libcli11-dev libfmt-dev libtomlplusplus-dev

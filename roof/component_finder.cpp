@@ -49,7 +49,9 @@ constexpr double kChuiClearRatio = 0.6;  // an innermost bump lower than this sh
 constexpr std::size_t kChuiRowToCompare = 3;  // a chui shou is told from the row's beasts when it has this many …
 constexpr double kChuiOverRow = 1.3, kChuiLongerThanRow = 1.8;  // … standing this much taller or longer than their median
 // A ridge component's base is level (on a sloping ridge it sits on a seat): its foot is where the
-// crest under it is highest, and its floor lies kFloorUnderCrestM (the crest's noise) under that.
+// crest under it is highest, and its floor lies kFloorUnderCrestM under that (m). 0: the crest
+// itself, the finder's own bound of a component (its points stand over the crest); 0.02 and
+// 0.04 m placed fewer over roof_bench's seeds 5, 21 and 33 (156.3 and 153.2 against 160.3 %).
 constexpr double kFloorUnderCrestM = 0.0;
 constexpr double kMinBoxHeightM = 0.02;  // the floor stays this far under the box's top (m)
 

@@ -66,6 +66,23 @@ Eigen::Matrix4d world_pose(const cv::Matx44d& pose, double s, const Eigen::Vecto
   return T;
 }
 
+// The world box and centre of the template's box under T (template → world).
+std::pair<Eigen::Vector3d, Eigen::Vector3d> world_box(const Mesh& mesh, const Eigen::Matrix4d& T) {
+  const auto [mlo, mhi] = mesh.local_bounds();
+  Eigen::Vector3d lo = Eigen::Vector3d::Constant(INFINITY), hi = -lo;
+  for (int k = 0; k < 8; ++k) {
+    const Eigen::Vector3d v = mesh.origin + Eigen::Vector3d((k & 1) ? mhi.x() : mlo.x(), (k & 2) ? mhi.y() : mlo.y(), (k & 4) ? mhi.z() : mlo.z());
+    const Eigen::Vector3d w = T.topLeftCorner<3, 3>() * v + T.col(3).head<3>();
+    lo = lo.cwiseMin(w), hi = hi.cwiseMax(w);
+  }
+  return {lo, hi};
+}
+Eigen::Vector3d box_centre(const Mesh& mesh, const Eigen::Matrix4d& T) {
+  const auto [lo, hi] = mesh.local_bounds();
+  const Eigen::Vector3d mid = mesh.origin + 0.5 * (lo + hi).cast<double>();
+  return T.topLeftCorner<3, 3>() * mid + T.col(3).head<3>();
+}
+
 }  // namespace
 
 struct PpfPeer::Impl {
@@ -88,14 +105,7 @@ struct PpfPeer::Impl {
   // or nothing is voted.
   std::optional<Eigen::Matrix4d> fit(const std::string& code, const Cloud& cloud, const Eigen::Matrix4d& truth, double s) {
     // The crop a run gives a detection boxing the true component: its box grown by the margins.
-    const Mesh& mesh = meshes.at(code);
-    const auto [mlo, mhi] = mesh.local_bounds();
-    Eigen::Vector3d lo = Eigen::Vector3d::Constant(INFINITY), hi = -lo;
-    for (int k = 0; k < 8; ++k) {
-      const Eigen::Vector3d v = mesh.origin + Eigen::Vector3d((k & 1) ? mhi.x() : mlo.x(), (k & 2) ? mhi.y() : mlo.y(), (k & 4) ? mhi.z() : mlo.z());
-      const Eigen::Vector3d w = truth.topLeftCorner<3, 3>() * v + truth.col(3).head<3>();
-      lo = lo.cwiseMin(w), hi = hi.cwiseMax(w);
-    }
+    const auto [lo, hi] = world_box(meshes.at(code), truth);
     const double margin = st.crop_margin_fraction * (hi - lo).maxCoeff() + st.crop_margin_m;
     const Eigen::Vector3d centre = 0.5 * (lo + hi);
     cv::Mat scene = scene_points(cloud, lo - Eigen::Vector3d::Constant(margin), hi + Eigen::Vector3d::Constant(margin), centre, st);
@@ -136,10 +146,7 @@ PpfPeerResult PpfPeer::building(const std::filesystem::path& dir) {
     o.has_pose = true;
     o.T = *T;
     const Mesh& mesh = impl_->meshes.at(t.code);
-    const auto [lo, hi] = mesh.local_bounds();
-    const Eigen::Vector3d mid = mesh.origin + 0.5 * (lo + hi).cast<double>();
-    const auto at = [&](const Eigen::Matrix4d& M) { return Eigen::Vector3d(M.topLeftCorner<3, 3>() * mid + M.col(3).head<3>()); };
-    near += (at(*T) - at(t.T)).norm() <= impl_->st.near_m;
+    near += (box_centre(mesh, *T) - box_centre(mesh, t.T)).norm() <= impl_->st.near_m;
     o.scale = Eigen::Vector3d::Constant(s);
     outcomes.push_back(o);
   }

@@ -296,6 +296,12 @@ class RegistrationChain {
   // a cluttered crop often miss; the region and the up axis leave only yaw to search).
   std::vector<Hypothesis> fine_starts(const SacIaResult& coarse) const {
     std::vector<Hypothesis> starts = coarse.best;
+    if (upright())  // each hypothesis stood upright about the template's centre
+      for (Hypothesis& h : starts) {
+        const Eigen::Vector3d at = h.T.apply(anchor_);
+        h.T.R = upright_rotation(h.T.R, *st_.up_axis);
+        h.T.t = at - h.T.R * h.T.s.cwiseProduct(anchor_);
+      }
     if (!(st_.region && st_.up_axis && st_.yaw_seeds > 0)) return starts;
     const Eigen::Vector3d up = st_.up_axis->normalized();
     const Eigen::Matrix3d R0 = Eigen::Quaterniond::FromTwoVectors(up, Eigen::Vector3d::UnitZ()).toRotationMatrix();
@@ -327,8 +333,10 @@ class RegistrationChain {
     f.scale_hi = Eigen::Vector3d::Constant(std::min(r_.scale_estimate.hi, c * (1 + st_.aniso_bound)));
     f.max_distance = st_.scales.icp_max_distance_voxels * voxel_;
     f.min_distance = st_.scales.icp_min_distance_voxels * voxel_;
+    if (upright()) f.upright_axis = st_.up_axis;
     return f;
   }
+  bool upright() const { return st_.upright && st_.up_axis; }
 
   // A pose whose template centre leaves the location prior is not this component.
   bool outside_prior(const Similarity& T) const {

@@ -110,6 +110,8 @@ struct RegistrationSettings {
   UniquenessSettings uniqueness;
   std::optional<Eigen::Vector3d> up_axis;  // template axis that stands upright in the world (+z)
   bool up_any_axis = false;            // without up_axis: some template axis stands upright (axis-aligned model)
+  bool upright = false;                // with up_axis: the fit stands exactly upright, turning only about z (a
+                                       // component known to stand level: fewer freedoms for a sparse scan)
   double max_final_tilt_deg = 20;      // with up_axis: refined and final poses may tilt it at most this far (the
                                        // coarse stage allows coarse.max_tilt_deg); a fit lying on a roof slope is rejected
   // Location prior: the detection's region (full world coordinates, axis-aligned lo/hi). The centre

@@ -24,6 +24,15 @@ constexpr double kRidgeFloor = 1e-30;
 constexpr double kSmallestTemplateSize = 1e-9;
 }  // namespace
 
+Eigen::Matrix3d upright_rotation(const Eigen::Matrix3d& M, const Eigen::Vector3d& up) {
+  // R = Rz(θ)·R0 with R0 standing `up` on +z: tr(Rᵀ M) = tr(Rz(θ)ᵀ M R0ᵀ) is largest at
+  // θ = atan2(N10 − N01, N00 + N11), N = M R0ᵀ.
+  const Eigen::Matrix3d R0 = Eigen::Quaterniond::FromTwoVectors(up.normalized(), Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  const Eigen::Matrix3d N = M * R0.transpose();
+  const double theta = std::atan2(N(1, 0) - N(0, 1), N(0, 0) + N(1, 1));
+  return Eigen::AngleAxisd(theta, Eigen::Vector3d::UnitZ()).toRotationMatrix() * R0;
+}
+
 Similarity solve_scaled_pairs(std::span<const Eigen::Vector3d> p, std::span<const Eigen::Vector3d> q,
                               std::span<const double> w, const Similarity& init,
                               const ScalingIcpSettings& settings) {
@@ -54,7 +63,8 @@ Similarity solve_scaled_pairs(std::span<const Eigen::Vector3d> p, std::span<cons
   Eigen::Matrix3d R = T.R;
   for (int it = 0; it < std::max(1, settings.inner_iterations); ++it) {
     // R-step: maximise tr(Rᵀ Σ b (S a)ᵀ) = tr(Rᵀ Cqa S).
-    R = nearest_rotation(Cqa * s.asDiagonal());
+    R = settings.upright_axis ? upright_rotation(Cqa * s.asDiagonal(), *settings.upright_axis)
+                              : nearest_rotation(Cqa * s.asDiagonal());
     // S-step: with c = Rᵀ b, s_j = Σ a_j c_j / Σ a_j², i.e. diag(Rᵀ Cqa) / aa, clamped (separable, convex).
     const Eigen::Vector3d num = (R.transpose() * Cqa).diagonal();
     Eigen::Vector3d s_new;
@@ -100,6 +110,13 @@ Similarity point_to_plane_step(const std::vector<Eigen::Vector3d>& P, const std:
     b -= J * r;
   }
   A.diagonal().array() += kNormalEquationRidge * (A.diagonal().maxCoeff() + kRidgeFloor);
+  if (settings.upright_axis)  // only a turn about z: ω_x = ω_y = 0
+    for (int k = 0; k < 2; ++k) {
+      A.row(k).setZero();
+      A.col(k).setZero();
+      A(k, k) = 1;
+      b(k) = 0;
+    }
   const Eigen::Matrix<double, 7, 1> d = A.ldlt().solve(b);
   Similarity N = T;
   if (!d.allFinite()) return N;

@@ -3,6 +3,7 @@
 // alternating closed-form updates of correspondences, R (SVD), S (per axis, clamped) and t.
 #pragma once
 #include <Eigen/Core>
+#include <optional>
 #include <span>
 
 #include "engine/cloud.hpp"
@@ -25,6 +26,9 @@ struct ScalingIcpSettings {
   bool point_to_plane = false;      // isotropic similarity by point-to-plane Gauss–Newton (needs template normals);
                                     // converges in far fewer iterations; per-axis scale stays point-to-point
   std::size_t reverse_points = 1000;  // also match this many template points to the scan (symmetric ICP; needs the scan tree)
+  // Set: the template axis that stands on world +z (the scan frame's z is up). The start must
+  // already stand it so; every step then turns only about z (yaw) and translates.
+  std::optional<Eigen::Vector3d> upright_axis;
 };
 
 struct ScalingIcpResult {
@@ -37,8 +41,12 @@ struct ScalingIcpResult {
   bool converged = false;       // stopped on the ΔS criterion rather than the cap
 };
 
+// The rotation that stands template axis `up` on +z, turned about z to maximise tr(Rᵀ M).
+Eigen::Matrix3d upright_rotation(const Eigen::Matrix3d& M, const Eigen::Vector3d& up);
+
 // Closed-form update for fixed pairs p_i → q_i (weights optional): starts from `init`'s S and
-// alternates R = SVD(Σ b (S a)ᵀ), s_j = clamp(Σ a_j c_j / Σ a_j², a_j, b_j), t = q̄ − R S p̄.
+// alternates R = SVD(Σ b (S a)ᵀ) (with an upright axis: the best turn about z of it standing up),
+// s_j = clamp(Σ a_j c_j / Σ a_j², a_j, b_j), t = q̄ − R S p̄.
 Similarity solve_scaled_pairs(std::span<const Eigen::Vector3d> p, std::span<const Eigen::Vector3d> q,
                               std::span<const double> w, const Similarity& init,
                               const ScalingIcpSettings& settings);

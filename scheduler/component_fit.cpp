@@ -56,6 +56,10 @@ void check_proportions(const Entry& e, double max_change, RegistrationResult& r)
   }
 }
 
+// Wen, chui and zou shou stand level on their ridges (on a seat where the ridge slopes); tao shou
+// pitch with the corner beam and tile ends hang with the eave.
+bool stands_level(Category c) { return c == Category::wen_shou || c == Category::chui_shou || c == Category::zou_shou; }
+
 // Registers one candidate code into the crop with the run's priors (nominal scale, z up, the
 // detection's region as location prior, `facing` as heading prior where there is one).
 RegistrationResult fit_code(const std::string& code, const Detection& d, const Cloud& crop, double scan_spacing,
@@ -68,6 +72,7 @@ RegistrationResult fit_code(const std::string& code, const Detection& d, const C
   rs.scale_prior = nominal_scale(e, m);
   rs.acceptance.tolerance_m = lod_tolerance_m(e.lod);
   rs.up_axis = Eigen::Vector3d::UnitZ();
+  rs.upright = st.upright_ridge_beasts && stands_level(e.category);
   rs.region = d.region.bounds(0);
   rs.region_slack = st.centre_slack_fraction;
   rs.facing = facing;

@@ -141,6 +141,76 @@ TEST(ScalingIcp, RecoversAKnownAnisotropicScaleWithinHalfAPercent) {
   EXPECT_GT(res.inlier_ratio, 0.95);
 }
 
+TEST(UprightRotation, IsTheBestTurnAboutZOfTheAxisStoodUp) {
+  // M a rotation about z: recovered exactly.
+  const Eigen::Matrix3d Rz = Eigen::AngleAxisd(1.1, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  EXPECT_LT(rotation_angle_deg(upright_rotation(Rz, Eigen::Vector3d::UnitZ()), Rz), 1e-9);
+  // M tilted off upright by 15°: the answer stands z on z and, among those, maximises tr(Rᵀ M)
+  // (checked against every heading at 0.01° steps: none beats it).
+  const Eigen::Matrix3d M = Eigen::AngleAxisd(0.26, Eigen::Vector3d(1, 0.4, 0).normalized()).toRotationMatrix() * Rz;
+  const Eigen::Matrix3d R = upright_rotation(M, Eigen::Vector3d::UnitZ());
+  EXPECT_NEAR((R * Eigen::Vector3d::UnitZ() - Eigen::Vector3d::UnitZ()).norm(), 0.0, 1e-12);
+  const double best = (R.transpose() * M).trace();
+  for (int k = 0; k < 36000; ++k) {
+    const Eigen::Matrix3d C = Eigen::AngleAxisd(k * M_PI / 18000, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+    EXPECT_LE((C.transpose() * M).trace(), best + 1e-12);
+  }
+  // Another template axis up (−y): it is the one that ends on +z.
+  const Eigen::Matrix3d Ry = upright_rotation(M, -Eigen::Vector3d::UnitY());
+  EXPECT_NEAR((Ry * -Eigen::Vector3d::UnitY() - Eigen::Vector3d::UnitZ()).norm(), 0.0, 1e-12);
+  EXPECT_NEAR(Ry.determinant(), 1.0, 1e-12);
+}
+
+TEST(ScalingIcp, UprightTurnsOnlyAboutZAndFindsTheHeading) {
+  // The scan: the template turned 0.5 rad about z, shifted and scaled by 1.1; the start upright
+  // but 8° off in heading, 3 cm off in place. Upright ICP (point-to-point on the blob,
+  // point-to-plane on an ellipsoid with its exact normals) recovers the heading and place, and
+  // keeps the up axis exactly up, also with the scan tilted 3° (then it finds the best upright fit).
+  const auto blob_templ = blob(20000, 11), blob_surf = blob(3000, 12);
+  std::vector<Eigen::Vector3f> ell_templ, ell_normals, ell_surf;
+  const Eigen::Vector3d axes(0.30, 0.18, 0.12);
+  CounterRng rng(13, 0);
+  for (std::size_t i = 0; i < 23000; ++i) {
+    const Eigen::Vector3d d = Eigen::Vector3d(draw_zyx([&] { return rng.normal(); }).data()).normalized();
+    const Eigen::Vector3d x = axes.cwiseProduct(d);
+    (i < 20000 ? ell_templ : ell_surf).push_back(x.cast<float>());
+    if (i < 20000) ell_normals.push_back(x.cwiseQuotient(axes.cwiseProduct(axes)).normalized().cast<float>());
+  }
+  for (const double tilt : {0.0, 3.0})
+    for (const bool p2pl : {false, true}) {
+      const auto& templ = p2pl ? ell_templ : blob_templ;
+      const auto& surf = p2pl ? ell_surf : blob_surf;
+      Similarity truth;
+      truth.R = Eigen::AngleAxisd(tilt * M_PI / 180, Eigen::Vector3d::UnitX()).toRotationMatrix() *
+                Eigen::AngleAxisd(0.5, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+      truth.s = Eigen::Vector3d::Constant(1.1);
+      truth.t = {0.4, 0.1, -0.3};
+      std::vector<Eigen::Vector3f> scan;
+      for (const auto& x : surf) scan.push_back(truth.apply(x.cast<double>()).cast<float>());
+      Similarity init = truth;
+      init.R = Eigen::AngleAxisd(0.5 + 8 * M_PI / 180, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+      init.t += Eigen::Vector3d(0.03, -0.02, 0.01);
+      NearestIndex tree(templ, 0.006f);
+      ScalingIcpSettings s;
+      s.max_iterations = 80;
+      s.max_distance = 0.08;
+      s.min_distance = 0.006;
+      s.isotropic = true;
+      s.scale_lo = s.scale_hi = Eigen::Vector3d::Constant(1.1);
+      s.upright_axis = Eigen::Vector3d::UnitZ();
+      s.point_to_plane = p2pl;
+      const auto res = scaling_icp(tree, scan, init, s, nullptr, p2pl ? std::span(ell_normals) : std::span<const Eigen::Vector3f>{});
+      SCOPED_TRACE(testing::Message() << "tilt " << tilt << "°, point-to-plane " << p2pl);
+      EXPECT_NEAR((res.T.R * Eigen::Vector3d::UnitZ() - Eigen::Vector3d::UnitZ()).norm(), 0.0, 1e-9);
+      const double yaw = std::atan2(res.T.R(1, 0), res.T.R(0, 0));
+      // Untilted: the heading within 0.2° and the place within 2 mm (3 mm sample spacing).
+      // Tilted 3°: the shape's 0.3 m half-length tilted moves its ends ±16 mm in z, which the best
+      // upright fit splits: its centre stays within 5 mm and its heading within 0.5°.
+      EXPECT_NEAR(yaw, 0.5, (tilt > 0 ? 0.5 : 0.2) * M_PI / 180);
+      EXPECT_LT((res.T.t - truth.t).norm(), tilt > 0 ? 0.005 : 0.002);
+    }
+}
+
 TEST(ScaleEq1, RatioOfAScaledCopyIsTheScale) {
   const auto t = blob(2000, 9);
   std::vector<Eigen::Vector3f> s;

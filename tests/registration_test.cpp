@@ -195,6 +195,34 @@ TEST(Registration, FacingPriorKeepsEveryPoseWithinItsHeading) {
   }
 }
 
+TEST(Registration, AnUprightFitStandsExactlyUpAtEveryStage) {
+  // The generated zou shou case stands upright (its truth tilts the up axis < 1°): fitted upright
+  // with its heading, every refined pose and the final one keep +z exactly up, and the fit is
+  // the truth within the LoD 300 tolerance.
+  const BenchCase c = make_case("DHRDEZS02", false, 23);
+  const Eigen::Matrix3d Rt = c.truth->topLeftCorner<3, 3>();
+  const auto tilt_deg = [](const Eigen::Matrix3d& L) {
+    return std::acos(std::clamp(L.col(2).normalized().z(), -1.0, 1.0)) * 180 / M_PI;
+  };
+  ASSERT_LT(tilt_deg(Rt), 1.0);
+  RegistrationSettings rs;
+  rs.up_axis = Eigen::Vector3d::UnitZ();
+  rs.upright = true;
+  rs.facing = Eigen::Vector3d(Rt(0, 0), Rt(1, 0), 0).normalized();
+  double worst = 0;
+  int seen = 0;
+  rs.observer = [&](const char* stage, const Eigen::Matrix4d& T, double) {
+    if (std::string(stage) == "coarse") return;
+    worst = std::max(worst, tilt_deg(T.topLeftCorner<3, 3>()));
+    ++seen;
+  };
+  const auto r = register_template(c.templ, c.scan, rs);
+  ASSERT_EQ(r.status, FitStatus::accepted) << r.reason;
+  EXPECT_GT(seen, 1);
+  EXPECT_LT(worst, 1e-6);
+  EXPECT_LT(bench_error_m(c.templ, r.T, *c.truth), 0.02);
+}
+
 namespace {
 RegistrationResult fit_shape(double asymmetry, std::uint64_t seed) {
   CounterRng rng(seed, 1);

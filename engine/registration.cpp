@@ -23,6 +23,7 @@ constexpr double kIndexCellVoxels = 0.7;
 // Salts of the random streams drawn from the seed (each stage its own stream).
 constexpr std::uint64_t kSaltScorePoints = 0x5C0E, kSaltRescoring = 0xF1E, kSaltRescoringScan = 0x5CA,
                         kSaltFinal = 0xF17E, kYawSeedIndex = 0xCE00, kSaltProbe = 0x7A2E;
+constexpr std::uint64_t kBelowSeedSalt = 0x10000, kAboveSeedSalt = 0x20000;  // an upright seed's shifted starts
 // Scan noise: points sampled from the final crop, each with this many neighbours for its local
 // plane (the residual of the smallest PCA axis; a point with fewer found is skipped).
 constexpr std::size_t kNoiseSamples = 300, kNoiseNeighbours = 12, kMinPlaneNeighbours = 4;
@@ -166,10 +167,34 @@ class RegistrationChain {
     const double t_candidates = since(t_stage);
     const ScalingIcpResult icp = settle_rival(final_fit(*best, t_candidates), t_candidates);
     r_.seconds.fine = since(t_stage);
-    return assess(icp);
+    const RegistrationResult before = r_;
+    RegistrationResult first = assess(icp);
+    if (first.status == FitStatus::accepted || !upright()) return first;
+    return retry_shifted(starts, before, icp.T, std::move(first));
   }
 
  private:
+  // The upright fit again from the shifted yaw seeds (6e): kept when accepted and explaining the
+  // scan better than the first fit (the re-ranking penalty: more tries must not mean more luck).
+  RegistrationResult retry_shifted(const std::vector<Hypothesis>& starts, const RegistrationResult& before,
+                                   const Similarity& first_T, RegistrationResult first) {
+    const auto t_stage = Clock::now();
+    const std::vector<Hypothesis> shifted = shifted_starts(starts);
+    r_ = before;
+    refined_.clear();
+    const std::optional<Similarity> best = shifted.empty() ? std::nullopt : best_candidate(shifted);
+    if (!best) return first;
+    const ScalingIcpResult icp = settle_rival(final_fit(*best, 0), 0);
+    RegistrationResult again = assess(icp);
+    again.seconds.fine += since(t_stage);
+    again.seconds.total = since(t_start_);
+    if (again.status != FitStatus::accepted || rescored_penalty(icp.T) >= rescored_penalty(first_T)) {
+      first.seconds.total = again.seconds.total;
+      return first;
+    }
+    return again;
+  }
+
   RegistrationResult finish(FitStatus status, std::string why) {
     r_.status = status;
     r_.reason = std::move(why);
@@ -313,9 +338,10 @@ class RegistrationChain {
     // With a heading prior the seeds fan out about it (within the prior), else all round.
     const double yaw0 = st_.facing ? std::atan2(st_.facing->y(), st_.facing->x()) - plan_yaw(R0) : 0.0;
     const double span = st_.facing ? 2 * st_.max_facing_deg * M_PI / 180 : 2 * M_PI;
-    for (int k = 0; k < st_.yaw_seeds; ++k) {
+    const int nys = upright() && st_.facing ? st_.upright_yaw_seeds : st_.yaw_seeds;
+    for (int k = 0; k < nys; ++k) {
       Hypothesis h;
-      const double yaw = st_.facing ? yaw0 + span * ((k + 0.5) / st_.yaw_seeds - 0.5) : span * k / st_.yaw_seeds;
+      const double yaw = st_.facing ? yaw0 + span * ((k + 0.5) / nys - 0.5) : span * k / nys;
       h.T.R = Eigen::AngleAxisd(yaw, Eigen::Vector3d::UnitZ()).toRotationMatrix() * R0;
       h.T.s = Eigen::Vector3d::Constant(s_seed);
       h.T.t = c - s_seed * (h.T.R * anchor_);
@@ -323,6 +349,25 @@ class RegistrationChain {
       starts.push_back(h);
     }
     return starts;
+  }
+
+  // 6e. Upright, ICP from a yaw seed settles on the nearest level, and the region's centre may lie
+  // off the component's (a box padded above or below it): when the fit is not accepted, the
+  // yaw seeds start again a step above and below (dense scans rarely need it, and there the
+  // shifted starts can win the re-ranking by sinking into a seat beside the component).
+  std::vector<Hypothesis> shifted_starts(const std::vector<Hypothesis>& starts) const {
+    std::vector<Hypothesis> out;
+    for (const Hypothesis& h : starts) {
+      const int seeds = std::max(st_.yaw_seeds, st_.upright_yaw_seeds);
+      if (h.index < kYawSeedIndex || h.index >= kYawSeedIndex + std::uint64_t(seeds)) continue;
+      for (const int dz : {-1, 1}) {
+        Hypothesis o = h;
+        o.T.t.z() += dz * st_.upright_z_step_of_size * templ_.size * h.T.s.mean();
+        o.index = h.index + (dz < 0 ? kBelowSeedSalt : kAboveSeedSalt);
+        out.push_back(o);
+      }
+    }
+    return out;
   }
 
   // The fine stage's settings for a start: per-axis bounds around its scale, derived cut-offs.

@@ -112,6 +112,8 @@ struct RegistrationSettings {
   bool up_any_axis = false;            // without up_axis: some template axis stands upright (axis-aligned model)
   bool upright = false;                // with up_axis: the fit stands exactly upright, turning only about z (a
                                        // component known to stand level: fewer freedoms for a sparse scan)
+  int upright_yaw_seeds = 6;           // upright with a heading prior: this many yaw seeds (ICP turns freely between them) …
+  double upright_z_step_of_size = 0.15;  // … each also started this × the template's size above and below
   double max_final_tilt_deg = 20;      // with up_axis: refined and final poses may tilt it at most this far (the
                                        // coarse stage allows coarse.max_tilt_deg); a fit lying on a roof slope is rejected
   // Location prior: the detection's region (full world coordinates, axis-aligned lo/hi). The centre

@@ -612,7 +612,8 @@ TEST(BuildingInputs, BadCloudBecomesStatusRowsNotACrash) {
 TEST(RidgeRule, AZouShouTheDetectorMissedIsInferredAndPlaced) {
   // A perfectly detected SA hall (grade 3: immortal + 3 on each hip ridge); one middle beast's
   // detection removed. With the ridge rule it comes back as "ridge…" and is placed within LoD 300
-  // where the truth has it; without, it is missed. Nothing else changes.
+  // where the truth has it; without, it is missed. The rule also gives the rows' members their
+  // heading as a prior, which may settle another fit (never unsettle one): at least one more within.
   TempDir t;
   const fs::path b = t / "hall";
   // The dense survey: this tests the ridge rule, not what sparse data allows.
@@ -644,13 +645,14 @@ TEST(RidgeRule, AZouShouTheDetectorMissedIsInferredAndPlaced) {
   for (const auto& c : pw["components"]) {
     if (c["detection"].get<std::string>().rfind("ridge", 0) != 0) continue;
     ++inferred;
+    EXPECT_TRUE(pw["accuracy"]["placed_errors_m"].contains(c["detection"].get<std::string>())) << pw["accuracy"].dump();
     EXPECT_EQ(c["status"], "placed") << c.dump();
     EXPECT_EQ(c["code"], removed_code);
     EXPECT_LT(c["confidence"].get<double>(), 0.5);
   }
   EXPECT_EQ(inferred, 1);
   EXPECT_EQ(pw["components"].size(), po["components"].size() + 1);
-  EXPECT_EQ(pw["accuracy"]["placed_within_lod300"].get<int>(), po["accuracy"]["placed_within_lod300"].get<int>() + 1)
+  EXPECT_GE(pw["accuracy"]["placed_within_lod300"].get<int>(), po["accuracy"]["placed_within_lod300"].get<int>() + 1)
       << pw["accuracy"].dump();
   EXPECT_EQ(pw["accuracy"]["false_placements"], 0);
 }

@@ -223,6 +223,37 @@ TEST(Registration, AnUprightFitStandsExactlyUpAtEveryStage) {
   EXPECT_LT(bench_error_m(c.templ, r.T, *c.truth), 0.02);
 }
 
+TEST(Registration, AnUprightFitFindsItsLevelFromARegionPaddedAbove) {
+  // Features off (no coarse hypotheses): only the yaw seeds at the region's centre start, at the
+  // known size (the building's grade). The region is the truth's box padded above by PAD of its
+  // height, so the seeds start PAD/2 of it too high: from there alone the fit is not accepted;
+  // the retry a step below finds the level, within the LoD 300 tolerance. (A step is 0.15 of the
+  // size; with PAD 0.6 or more the start is beyond a step's reach and neither try is accepted.)
+  constexpr double kPad = 0.4;
+  const BenchCase c = make_case("DHRDEZS02", false, 23);
+  const Eigen::Matrix4d& Tt = *c.truth;
+  Eigen::Vector3d lo = Eigen::Vector3d::Constant(1e300), hi = -lo;
+  for (const auto& v : c.templ.vertices) {
+    const Eigen::Vector3d w = Tt.topLeftCorner<3, 3>() * v.cast<double>() + Tt.topRightCorner<3, 1>();
+    lo = lo.cwiseMin(w), hi = hi.cwiseMax(w);
+  }
+  hi.z() += kPad * (hi.z() - lo.z());
+  RegistrationSettings rs;
+  rs.up_axis = Eigen::Vector3d::UnitZ();
+  rs.upright = true;
+  rs.facing = Eigen::Vector3d(Tt(0, 0), Tt(1, 0), 0).normalized();
+  rs.region = std::pair{lo, hi};
+  rs.scale_prior = Tt.topLeftCorner<3, 3>().col(0).norm();
+  rs.scale.lo = 0.98, rs.scale.hi = 1.02;
+  rs.coarse.min_hypotheses = rs.coarse.max_hypotheses = 0;
+  const auto r = register_template(c.templ, c.scan, rs);
+  ASSERT_EQ(r.status, FitStatus::accepted) << r.reason;
+  EXPECT_LT(bench_error_m(c.templ, r.T, Tt), 0.02);
+  rs.upright_z_step_of_size = 0;  // the retry starts where the first try did
+  const auto no_step = register_template(c.templ, c.scan, rs);
+  EXPECT_NE(no_step.status, FitStatus::accepted) << bench_error_m(c.templ, no_step.T, Tt);
+}
+
 namespace {
 RegistrationResult fit_shape(double asymmetry, std::uint64_t seed) {
   CounterRng rng(seed, 1);

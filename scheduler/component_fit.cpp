@@ -60,6 +60,10 @@ void check_proportions(const Entry& e, double max_change, RegistrationResult& r)
 // pitch with the corner beam and tile ends hang with the eave.
 bool stands_level(Category c) { return c == Category::wen_shou || c == Category::chui_shou || c == Category::zou_shou; }
 
+// Components that face out of the roof at their spot (tile ends off the eave, zou shou and chui
+// shou down the hip); a wen shou faces along its main ridge, a tao shou along its corner beam.
+bool faces_off_the_roof(Category c) { return c == Category::other || c == Category::zou_shou || c == Category::chui_shou; }
+
 // Registers one candidate code into the crop with the run's priors (nominal scale, z up, the
 // detection's region as location prior, `facing` as heading prior where there is one).
 RegistrationResult fit_code(const std::string& code, const Detection& d, const Cloud& crop, double scan_spacing,
@@ -234,10 +238,11 @@ ComponentOutcome fit_component(const LoadedBuilding& b, const Detection& d, int 
   }
   const std::uint64_t seed = mix64(st.seed ^ fnv1a(b.input.id + "/" + d.id));
   const double scan_spacing = median_spacing(crop, kSpacingQueries, seed);
-  // A tile end with no heading given faces out of the roof beside it: without that prior its
-  // half turn (the disc seen, the tube behind it not) fits nearly as well and is placed wrong.
+  // A component at a roof's edge with no heading given faces out of the roof beside it: a tile end
+  // off its eave (else its half turn, the disc seen and the tube behind it not, fits nearly as
+  // well), a zou shou or chui shou down its hip (a sparse beast otherwise settles turned).
   std::optional<Eigen::Vector3d> facing = d.facing;
-  if (!facing && lib.find(o.code)->category == Category::other) {
+  if (!facing && faces_off_the_roof(lib.find(o.code)->category)) {
     const auto [lo, hi] = d.region.bounds(0);
     facing = outward_heading(*b.cloud, (lo + hi) / 2);
   }

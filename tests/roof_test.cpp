@@ -751,3 +751,27 @@ TEST(RoofCli, CloudOnlyBuildingRunsEndToEnd) {
 }
 
 }  // namespace
+
+// A ridge beast on a hip faces down it, out of the roof (zou shou and chui shou given without a
+// heading take it from the cloud): the hip rises behind it and both slopes fall away beside it
+// alike, so the heading is the hip's outward plan direction up to the slopes' sampling jitter.
+TEST(OutwardHeading, ABeastOnAHipFacesDownIt) {
+  const RoofModel m = truth_model(RoofForm::hip, false);
+  const Cloud c = roof_cloud(m, 11);
+  int hips = 0, headings = 0;
+  for (const RidgeLine& r : ridge_lines(m, 0.05)) {
+    if (r.kind != RidgeKind::hip) continue;
+    for (const double s : {1.0, 2.0, 3.0}) {
+      Vector3d d;
+      const Vector3d seat = r.at(s, &d);
+      const auto out = outward_heading(c, m.to_survey(seat + Vector3d(0, 0, 0.2)));
+      if (!out) continue;
+      ++headings;
+      const Vector3d down = -(m.to_survey(seat + d) - m.to_survey(seat)).cwiseProduct(Vector3d(1, 1, 0)).normalized();
+      EXPECT_GT(out->dot(down), std::cos(10 * M_PI / 180)) << "hip " << hips << " at " << s << " m";
+    }
+    ++hips;
+  }
+  EXPECT_EQ(hips, 4);
+  EXPECT_GE(headings, 11);  // one spot may lie in the cloud's occluded patch
+}

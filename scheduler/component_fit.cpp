@@ -12,11 +12,14 @@
 #include "engine/sampling.hpp"
 #include "library/random.hpp"
 #include "roof/outward_heading.hpp"
+#include "roof/ridge_run_in.hpp"
 #include "scheduler/outputs.hpp"
 
 namespace jishou {
 
 namespace {
+
+constexpr double kRunInMinReachM = 0.02;  // a ridge point's repeat lies within the survey spacing, and never closer than this (m)
 
 std::uint64_t fnv1a(const std::string& s) {
   std::uint64_t h = 0xcbf29ce484222325ull;
@@ -157,6 +160,21 @@ void take_rule_outcome(const RuleOutcome& ro, const std::map<std::string, Regist
   o.lod = o.status == ComponentStatus::placed ? lod_reached(o.rms_m) : 0;
 }
 
+// A wen shou's mouth takes the main ridge: its crop without the ridge (and the slopes beside it)
+// repeated along the ridge beyond the crop, so they neither drag the fit nor count in its RMS.
+Cloud mask_ridge(const LoadedBuilding& b, const Detection& d, const RunSettings& st, double scan_spacing, const Cloud& crop,
+                 std::size_t& masked) {
+  const RidgeRunInSettings rs;
+  const double reach = std::max(kRunInMinReachM, scan_spacing);
+  const Cloud around = crop_region(*b.cloud, d.region, {st.crop_margin_fraction, st.crop_margin_m + rs.far_probe_m + reach});
+  const auto [lo, hi] = crop.bounds();
+  const RidgeRunIn ridge = find_ridge_run_in(crop, around, lo, hi, reach, rs);
+  Cloud kept = without_ridge(crop, ridge);
+  if (kept.size() < kMinCropPoints) return crop;
+  masked = ridge.count;
+  return kept;
+}
+
 }  // namespace
 
 std::vector<Candidate> candidates_for(const Detection& d, const Library& lib, const std::string& roof, int grade,
@@ -230,7 +248,7 @@ ComponentOutcome fit_component(const LoadedBuilding& b, const Detection& d, int 
     o.reason = fmt::format("no candidate template for the detected type ({})", fmt::join(unknown, ", "));
     return o;
   }
-  const Cloud crop = crop_region(*b.cloud, d.region, {st.crop_margin_fraction, st.crop_margin_m});
+  Cloud crop = crop_region(*b.cloud, d.region, {st.crop_margin_fraction, st.crop_margin_m});
   o.crop_points = crop.size();
   if (crop.size() < kMinCropPoints) {
     o.reason = fmt::format("only {} scan points in the region (need {})", crop.size(), kMinCropPoints);
@@ -238,6 +256,8 @@ ComponentOutcome fit_component(const LoadedBuilding& b, const Detection& d, int 
   }
   const std::uint64_t seed = mix64(st.seed ^ fnv1a(b.input.id + "/" + d.id));
   const double scan_spacing = median_spacing(crop, kSpacingQueries, seed);
+  std::size_t ridge_masked = 0;
+  if (st.mask_ridge_run_in && lib.find(o.code)->category == Category::wen_shou) crop = mask_ridge(b, d, st, scan_spacing, crop, ridge_masked);
   // A component at a roof's edge with no heading given faces out of the roof beside it: a tile end
   // off its eave (else its half turn, the disc seen and the tube behind it not, fits nearly as
   // well), a zou shou or chui shou down its hip (a sparse beast otherwise settles turned).
@@ -255,6 +275,7 @@ ComponentOutcome fit_component(const LoadedBuilding& b, const Detection& d, int 
   };
   const RuleOutcome ro = apply_confidence_rule(cands, st.rule, fit);
   take_rule_outcome(ro, results, cands, lib, o);
+  if (ridge_masked) o.reason += fmt::format(" ({} points of the ridge running into it masked)", ridge_masked);
   return o;
 }
 

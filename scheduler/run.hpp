@@ -50,6 +50,7 @@ struct RunSettings {
   double max_proportion_change = 0.25;  // a fit may change a proportion rule's ratio by at most this factor
   double centre_slack_fraction = 0.25;  // the fit's centre must stay in the region grown by this × its largest extent
   bool upright_ridge_beasts = true;     // wen, chui and zou shou fitted standing level, turning only about z
+  bool mask_ridge_run_in = true;        // a wen shou's crop without the ridge running into its mouth (roof/ridge_run_in.hpp)
   ConfidenceRuleSettings rule;
   RidgeInfillSettings ridge_infill;  // zou shou the detector missed, inferred from the ridge row rule
   SizeGradeSettings size_grade;      // one size grade per building: rejected or off-grade fits refitted at it

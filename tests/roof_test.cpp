@@ -14,6 +14,7 @@
 #include "library/random.hpp"
 #include "roof/component_finder.hpp"
 #include "roof/outward_heading.hpp"
+#include "roof/ridge_run_in.hpp"
 #include "roof/robust_line.hpp"
 #include "roof/roof_finder.hpp"
 #include "roof/roof_fit.hpp"
@@ -774,4 +775,40 @@ TEST(OutwardHeading, ABeastOnAHipFacesDownIt) {
   }
   EXPECT_EQ(hips, 4);
   EXPECT_GE(headings, 11);  // one spot may lie in the cloud's occluded patch
+}
+
+// A ridge running into a beast's box (a wen shou's mouth takes the main ridge): the ridge's points
+// repeat along it beyond the box, the beast's above it do not. Every ridge point in the crop is
+// found, along +x (the ridge leaves the box there), and none of the beast's; a crop with the beast
+// alone has no ridge.
+TEST(RidgeRunIn, TheRidgeIntoABeastIsMaskedAndTheBeastKept) {
+  const Vector3d origin(500000, 4400000, 50);
+  constexpr double kStep = 0.02, kTop = 0.3, kHalfWidth = 0.1;
+  Cloud around, beast;
+  around.origin = beast.origin = origin;
+  for (double x = 0.3; x <= 2.0; x += kStep)  // the ridge: top and sides, from inside the box out past it
+    for (double y = -kHalfWidth; y <= kHalfWidth + 1e-9; y += kStep) around.points.emplace_back(float(x), float(0.5 + y), float(kTop));
+  for (double x = 0.3; x <= 2.0; x += kStep)
+    for (double z = 0; z < kTop; z += kStep)
+      for (const double y : {-kHalfWidth, kHalfWidth}) around.points.emplace_back(float(x), float(0.5 + y), float(z));
+  for (double a = 0; a < M_PI; a += 0.1)  // the beast: a ball over the ridge, inside the box
+    for (double b = 0; b < 2 * M_PI; b += 0.1)
+      beast.points.emplace_back(float(0.5 + 0.2 * std::sin(a) * std::cos(b)), float(0.5 + 0.2 * std::sin(a) * std::sin(b)),
+                                float(0.72 + 0.2 * std::cos(a)));
+  const Vector3d lo = origin, hi = origin + Vector3d(1, 1, 1);
+  Cloud crop = beast;
+  std::size_t ridge_in_box = 0;
+  for (const auto& p : around.points)
+    if (p.x() <= 1.0f) crop.points.push_back(p), ++ridge_in_box;
+  for (const auto& p : beast.points) around.points.push_back(p);
+  const RidgeRunIn r = find_ridge_run_in(crop, around, lo, hi, 1.5 * kStep);
+  ASSERT_TRUE(r.direction);
+  EXPECT_NEAR(r.direction->x(), 1.0, 1e-12);
+  EXPECT_EQ(r.count, ridge_in_box);
+  for (std::size_t i = 0; i < beast.size(); ++i) EXPECT_FALSE(r.on_ridge[i]) << "beast point " << i;
+  EXPECT_EQ(without_ridge(crop, r).size(), beast.size());
+  const RidgeRunIn none = find_ridge_run_in(beast, beast, lo, hi, 1.5 * kStep);
+  EXPECT_FALSE(none.direction);
+  EXPECT_EQ(none.count, 0u);
+  EXPECT_EQ(without_ridge(beast, none).size(), beast.size());
 }

@@ -67,6 +67,14 @@ bool stands_level(Category c) { return c == Category::wen_shou || c == Category:
 // shou down the hip); a wen shou faces along its main ridge, a tao shou along its corner beam.
 bool faces_off_the_roof(Category c) { return c == Category::other || c == Category::zou_shou || c == Category::chui_shou; }
 
+// Scan points a fit of the category needs. A tile end (≈ 0.18 m, the smallest component) hangs on
+// its eave facing out under its heading prior, seen face-on: 15 points place it (given, six
+// complexes: 57 more within LoD 300 for 2 more near misses). A ridge beast seen from above trades
+// its height against its scale and keeps the 30 (at 15: 64 more right but 17 more wrong).
+double inliers_needed(Category c, const RunSettings& st) {
+  return c == Category::other ? st.min_inliers_edge : AcceptanceSettings{}.min_inliers;
+}
+
 // Registers one candidate code into the crop with the run's priors (nominal scale, z up, the
 // detection's region as location prior, `facing` as heading prior where there is one).
 RegistrationResult fit_code(const std::string& code, const Detection& d, const Cloud& crop, double scan_spacing,
@@ -78,6 +86,7 @@ RegistrationResult fit_code(const std::string& code, const Detection& d, const C
   rs.seed = seed;
   rs.scale_prior = nominal_scale(e, m);
   rs.acceptance.tolerance_m = lod_tolerance_m(e.lod);
+  rs.acceptance.min_inliers = inliers_needed(e.category, st);
   rs.up_axis = Eigen::Vector3d::UnitZ();
   rs.upright = st.upright_ridge_beasts && stands_level(e.category);
   rs.region = d.region.bounds(0);
@@ -114,7 +123,7 @@ void take_top_candidate(const std::vector<Candidate>& cands, ComponentOutcome& o
 
 // The outcome after the rule: the kept fit, else the best rejected fit (most coverage) for the record.
 void take_rule_outcome(const RuleOutcome& ro, const std::map<std::string, RegistrationResult>& results,
-                       const std::vector<Candidate>& cands, const Library& lib, ComponentOutcome& o) {
+                       const std::vector<Candidate>& cands, const Library& lib, const RunSettings& st, ComponentOutcome& o) {
   o.tried = ro.tried;
   o.reason = ro.reason;
   const RegistrationResult* chosen = nullptr;
@@ -132,7 +141,7 @@ void take_rule_outcome(const RuleOutcome& ro, const std::map<std::string, Regist
     }
     o.status = ro.tried.empty() ? ComponentStatus::skipped : ComponentStatus::rejected;
     // Data too sparse for the LoD, not a wrong fit: no tried type got enough supporting points.
-    const double need = AcceptanceSettings{}.min_inliers;
+    const double need = inliers_needed(lib.find(ro.tried.empty() ? o.code : ro.tried.front())->category, st);
     std::size_t most = 0;
     bool sparse = !ro.tried.empty();
     for (const auto& code : ro.tried) {
@@ -274,7 +283,7 @@ ComponentOutcome fit_component(const LoadedBuilding& b, const Detection& d, int 
     return {{r.status, r.reason}, 1.0 - r.quality.coverage};
   };
   const RuleOutcome ro = apply_confidence_rule(cands, st.rule, fit);
-  take_rule_outcome(ro, results, cands, lib, o);
+  take_rule_outcome(ro, results, cands, lib, st, o);
   if (ridge_masked) o.reason += fmt::format(" ({} points of the ridge running into it masked)", ridge_masked);
   return o;
 }

@@ -51,6 +51,7 @@ struct RunSettings {
   double centre_slack_fraction = 0.25;  // the fit's centre must stay in the region grown by this × its largest extent
   bool upright_ridge_beasts = true;     // wen, chui and zou shou fitted standing level, turning only about z
   bool mask_ridge_run_in = true;        // a wen shou's crop without the ridge running into its mouth (roof/ridge_run_in.hpp)
+  double min_inliers_edge = 15;         // scan points a tile end's or finial's fit needs (the ridge beasts: AcceptanceSettings's 30)
   ConfidenceRuleSettings rule;
   RidgeInfillSettings ridge_infill;  // zou shou the detector missed, inferred from the ridge row rule
   SizeGradeSettings size_grade;      // one size grade per building: rejected or off-grade fits refitted at it

@@ -130,6 +130,7 @@ std::string run_config_hash(const RunSettings& st, const Library& lib) {
       {"centre_slack_fraction", st.centre_slack_fraction},
       {"upright_ridge_beasts", st.upright_ridge_beasts},
       {"mask_ridge_run_in", st.mask_ridge_run_in},
+      {"min_inliers_edge", st.min_inliers_edge},
       {"max_proportion_change", st.max_proportion_change},
       {"threshold", st.rule.threshold},
       {"top_n", st.rule.top_n},

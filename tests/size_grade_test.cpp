@@ -123,8 +123,9 @@ TEST(SizeGrade, MergeKeepsAPlacedRefitAndRejectsAnOffGradeFirstFit) {
 
 // End to end on a realistic survey (UAV flight lines and ground stations, 3 cm): the run places
 // most components within LoD 300 with none more than 2 cm off, and what it cannot fit for lack of
-// points it skips with the measured count — never placed. The floor is the measured figure with a
-// margin (this building: 20 of 34 within LoD 300, 0 misplaced; the tile ends are skipped as too sparse).
+// points it skips with the measured count — never placed — against what its kind needs (a ridge
+// beast 30 points, a tile end 15). The floor is the measured figure with a margin (this building:
+// 26 of 34 within LoD 300, 0 misplaced, its 4 tile ends placed on 15–29 points).
 TEST(SizeGrade, RealisticSurveyPlacesAtTheGradeOrSkipsHonestly) {
   const test::TempDir t;
   ASSERT_EQ(test::run_cli(fmt::format("synth --roof-type SA --grade 3 --seed 5 --false-positives 0 --perfect-detector --id hall --out '{}/hall'",
@@ -136,13 +137,17 @@ TEST(SizeGrade, RealisticSurveyPlacesAtTheGradeOrSkipsHonestly) {
   EXPECT_EQ(acc["misplaced"], 0) << acc.dump();
   EXPECT_EQ(acc["false_placements"], 0) << acc.dump();
   EXPECT_GE(acc["placed_within_lod300"].get<int>(), int(0.5 * acc["truth_components"].get<int>())) << acc.dump();
-  int refitted = 0;
+  int refitted = 0, tile_ends_placed = 0;
   for (const auto& c : pj["components"]) {
     if (c.contains("refit")) ++refitted;
     const std::string reason = c["reason"];
+    const bool tile_end = c["class"] == "goutou" || c["class"] == "dishui";
+    tile_ends_placed += tile_end && c["status"] == "placed";
     if (reason.rfind("too sparse", 0) == 0) {
       EXPECT_EQ(c["status"], "skipped") << reason;
+      EXPECT_NE(reason.find(tile_end ? "(need 15)" : "(need 30)"), std::string::npos) << c["class"] << ": " << reason;
     }
   }
   EXPECT_GT(refitted, 0);  // the grade was used
+  EXPECT_GT(tile_ends_placed, 0);
 }

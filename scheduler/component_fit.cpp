@@ -265,13 +265,14 @@ ComponentOutcome fit_component(const LoadedBuilding& b, const Detection& d, int 
   }
   const std::uint64_t seed = mix64(st.seed ^ fnv1a(b.input.id + "/" + d.id));
   const double scan_spacing = median_spacing(crop, kSpacingQueries, seed);
+  const Category category = lib.find(o.code)->category;  // the top candidate's (a detection's types share it)
   std::size_t ridge_masked = 0;
-  if (st.mask_ridge_run_in && lib.find(o.code)->category == Category::wen_shou) crop = mask_ridge(b, d, st, scan_spacing, crop, ridge_masked);
+  if (st.mask_ridge_run_in && category == Category::wen_shou) crop = mask_ridge(b, d, st, scan_spacing, crop, ridge_masked);
   // A component at a roof's edge with no heading given faces out of the roof beside it: a tile end
   // off its eave (else its half turn, the disc seen and the tube behind it not, fits nearly as
   // well), a zou shou or chui shou down its hip (a sparse beast otherwise settles turned).
   std::optional<Eigen::Vector3d> facing = d.facing;
-  if (!facing && faces_off_the_roof(lib.find(o.code)->category)) {
+  if (!facing && faces_off_the_roof(category)) {
     const auto [lo, hi] = d.region.bounds(0);
     facing = outward_heading(*b.cloud, (lo + hi) / 2);
   }

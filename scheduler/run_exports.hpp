@@ -16,7 +16,8 @@ namespace jishou {
 // the documents' reference systems differ or an id repeats.
 nlohmann::ordered_json merge_cityjson(std::span<const nlohmann::ordered_json> documents, const std::string& title);
 
-// Writes the run's report and merged CityJSON from the summary and the buildings' files in `out`.
+// Writes the run's report and merged CityJSON from the summary and the buildings' files in `out`; the
+// CityJSON is streamed through spill files in `out`, one building's document in memory at a time.
 void write_run_exports(const std::filesystem::path& out, const nlohmann::ordered_json& summary, const ExportSettings& s);
 
 }  // namespace jishou

@@ -105,6 +105,17 @@ TEST_F(Deliverables, EveryFileIsWritten) {
       EXPECT_TRUE(fs::exists(out() / b / f)) << b << "/" << f;
   EXPECT_TRUE(fs::exists(out() / "report.html"));
   EXPECT_TRUE(fs::exists(out() / "roof.city.json"));
+  for (const auto& e : fs::directory_iterator(out()))  // the merge's spill files are unlinked as opened
+    EXPECT_EQ(e.path().filename().string().find(".tmp."), std::string::npos) << e.path();
+  // The merged document holds every building's objects and vertices (it is streamed, never parsed whole).
+  const auto merged = nlohmann::json::parse(read_file(out() / "roof.city.json"));
+  std::size_t objects = 0, vertices = 0;
+  for (const char* b : {"hall", "pavilion"}) {
+    const auto one = nlohmann::json::parse(read_file(out() / b / "roof.city.json"));
+    objects += one["CityObjects"].size(), vertices += one["vertices"].size();
+  }
+  EXPECT_EQ(merged["CityObjects"].size(), objects);
+  EXPECT_EQ(merged["vertices"].size(), vertices);
   EXPECT_GT(placements("hall")["components"].size(), 5u);
   EXPECT_EQ(placements("pavilion")["detections_from"], "cloud");
   // The name with quotes, a backslash, a newline, CJK and an emoji, as TOML escapes it, read back.

@@ -41,6 +41,10 @@ std::pair<std::uint32_t, float> NearestIndex::nearest(const Eigen::Vector3f& q) 
   return {idx, d2};
 }
 
+std::size_t NearestIndex::memory_bytes() const {
+  return points_.capacity() * sizeof(Eigen::Vector3f) + grid_.memory_bytes() + tree_->index.usedMemory(tree_->index);
+}
+
 std::pair<std::uint32_t, float> NearestIndex::nearest_within(const Eigen::Vector3f& q, float reach) const {
   if (points_.empty()) return {VoxelGrid::none, std::numeric_limits<float>::infinity()};
   if (reach <= 1.5f * grid_.cell()) return grid_.nearest_within(q, reach);

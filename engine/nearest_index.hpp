@@ -26,6 +26,8 @@ class NearestIndex {
   std::pair<std::uint32_t, float> nearest_within(const Eigen::Vector3f& q, float reach) const;
   // Nearest point (index, squared distance); the index must not be empty.
   std::pair<std::uint32_t, float> nearest(const Eigen::Vector3f& q) const;
+  // Heap bytes held (the points, the grid, the tree's nodes and index array).
+  std::size_t memory_bytes() const;
 
  private:
   struct Tree;

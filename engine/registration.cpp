@@ -73,6 +73,12 @@ std::vector<Eigen::Vector3f> pick(std::span<const Eigen::Vector3f> pts, std::siz
 }
 }  // namespace
 
+std::size_t TemplateModel::memory_bytes() const {
+  const std::size_t v = sizeof(Eigen::Vector3f);
+  return sizeof(TemplateModel) + (dense.capacity() + dense_normals.capacity() + keypoints.capacity() + score_points.capacity()) * v +
+         features.capacity() * sizeof(Fpfh) + (dense_index ? sizeof(NearestIndex) + dense_index->memory_bytes() : 0);
+}
+
 std::shared_ptr<const TemplateModel> prepare_template(const Mesh& mesh, const TemplateSettings& s,
                                                       const ComputeBackend* backend) {
   auto model = std::make_shared<TemplateModel>();

@@ -48,6 +48,8 @@ struct TemplateModel {
   std::vector<Fpfh> features;             // FPFH of each keypoint
   std::vector<Eigen::Vector3f> score_points;
   TemplateSettings settings;
+  // Heap bytes held (clouds, features, the search index): what a cache of models budgets.
+  std::size_t memory_bytes() const;
 };
 
 // `backend` (optional) computes the template's FPFH (default: the oneTBB CPU path).

@@ -50,6 +50,11 @@ VoxelGrid::VoxelGrid(std::span<const Eigen::Vector3f> points, float cell, std::s
   }
 }
 
+std::size_t VoxelGrid::memory_bytes() const {
+  return start_.capacity() * sizeof(std::uint32_t) + points_.capacity() * sizeof(Eigen::Vector3f) +
+         index_.capacity() * sizeof(std::uint32_t);
+}
+
 std::pair<std::uint32_t, float> VoxelGrid::nearest_within(const Eigen::Vector3f& q, float radius) const {
   std::uint32_t best = none;
   float best_d2 = radius * radius;

@@ -23,6 +23,8 @@ class VoxelGrid {
   std::size_t size() const { return points_.size(); }
   // Nearest point with squared distance ≤ radius², as (index, squared distance), or (none, +inf).
   std::pair<std::uint32_t, float> nearest_within(const Eigen::Vector3f& q, float radius) const;
+  // Heap bytes held (cell starts, sorted points, their indices).
+  std::size_t memory_bytes() const;
 
  private:
   float cell_;

@@ -284,7 +284,7 @@ constexpr std::size_t kThroughputSamples = 256;
 
 nlohmann::ordered_json run_summary(const RunInputs& inputs, const RunSettings& st, const RunPlan& plan,
                                    const RunNodes& nodes, long long run_id, int threads, double secs,
-                                   std::size_t template_models) {
+                                   const TemplateStore::Stats& templates) {
   nlohmann::ordered_json out;
   out["out"] = st.out.string();
   out["name"] = inputs.name;
@@ -307,7 +307,9 @@ nlohmann::ordered_json run_summary(const RunInputs& inputs, const RunSettings& s
   out["skipped"] = totals["skipped"];
   out["components_per_second"] = secs > 0 ? double(nodes.progress.components_done) / secs : 0.0;
   out["component_seconds_mean"] = nodes.rows_written ? nodes.component_seconds / double(nodes.rows_written) : 0.0;
-  out["template_models"] = template_models;
+  out["template_models"] = templates.built;
+  out["template_models_evicted"] = templates.evicted;
+  out["template_cache_peak_mb"] = double(templates.peak_bytes) / (1024.0 * 1024.0);
   if (totals.contains("accuracy")) out["accuracy"] = totals["accuracy"];
   nlohmann::ordered_json failed = nlohmann::json::array();
   for (const auto& b : all)
@@ -354,7 +356,7 @@ nlohmann::ordered_json run_buildings(const RunInputs& inputs, const RunSettings&
   const Library lib = load_library(st.library);
   refuse_broken_library(lib);
   const std::unique_ptr<ComputeBackend> backend = make_backend(st.backend);
-  TemplateStore store(lib, backend.get());
+  TemplateStore store(lib, backend.get(), std::size_t(std::max(0.0, st.template_cache_mb) * 1024 * 1024));
   const std::string config_hash = run_config_hash(st, lib);
   // Only into a new or empty folder or one of ours (a cluster task writes beside its siblings).
   if (st.ledger_dir.empty() && !Ledger::exists(ledger_dir) && !fs::exists(ledger_dir / kRunLockFile))
@@ -393,7 +395,7 @@ nlohmann::ordered_json run_buildings(const RunInputs& inputs, const RunSettings&
   if (nodes.cancel_requested() || nodes.progress.buildings_done < plan.buildings.size()) nodes.cancelled = true;
   ledger.end_run(run_id, writer_error ? RunStatus::failed : nodes.cancelled ? RunStatus::cancelled : RunStatus::finished);
   if (writer_error) std::rethrow_exception(writer_error);
-  nlohmann::ordered_json summary = run_summary(inputs, st, plan, nodes, run_id, threads, since(t_run), store.models());
+  nlohmann::ordered_json summary = run_summary(inputs, st, plan, nodes, run_id, threads, since(t_run), store.stats());
   // A cluster task (its ledger on node-local scratch) leaves the run-wide files to `jishou gather`.
   if (!nodes.cancelled && st.ledger_dir.empty()) write_run_exports(st.out, summary, st.exports);
   return summary;

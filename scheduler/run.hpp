@@ -61,6 +61,8 @@ struct RunSettings {
   OutcomeScorerFactory scorer;       // scores buildings that have truth.json (synth/truth_scoring.hpp); empty: none
   int buildings_in_flight = 2;     // limiter: buildings loaded at once (memory bound)
   int components_in_flight = 0;    // limiter: components registering at once; 0 = 2 × threads
+  double template_cache_mb = 64;   // template models held at most (MB; least recently used dropped, rebuilt
+                                   // identically when needed again); 0 = unbounded
   bool preview = true;             // write preview.png
   ExportSettings exports;          // roof.ifc, roof.city.json, placements.csv, report.html, viewer.html, roof.glb's scan
   std::string command;             // recorded in the ledger's runs table

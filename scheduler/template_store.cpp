@@ -35,38 +35,56 @@ const Mesh& TemplateStore::mesh(const std::string& code) {
 std::shared_ptr<const TemplateModel> TemplateStore::model(const std::string& code, int bucket, std::uint64_t seed) {
   std::shared_future<std::shared_ptr<const TemplateModel>> fut;
   std::promise<std::shared_ptr<const TemplateModel>> prom;
+  const Key key(code, bucket);
   bool mine = false;
   {
     std::lock_guard<std::mutex> lock(model_mutex_);
-    auto key = std::make_pair(code, bucket);
     auto it = models_.find(key);
     if (it == models_.end()) {
-      fut = prom.get_future().share();
-      models_.emplace(key, fut);
+      it = models_.emplace(key, Slot{prom.get_future().share()}).first;
       mine = true;
-    } else {
-      fut = it->second;
     }
+    it->second.last_use = ++tick_;
+    fut = it->second.model;
   }
-  if (mine) {
-    try {
-      TemplateSettings ts;
-      ts.seed = seed;
-      ts.dense_spacing = bucket_dense_spacing(bucket);
-      const Mesh& m = mesh(code);
-      std::shared_ptr<const TemplateModel> mod;
-      tbb::this_task_arena::isolate([&] { mod = prepare_template(m, ts, backend_); });
-      prom.set_value(mod);
-    } catch (...) {
-      prom.set_exception(std::current_exception());
-    }
+  if (!mine) return fut.get();
+  try {
+    TemplateSettings ts;
+    ts.seed = seed;
+    ts.dense_spacing = bucket_dense_spacing(bucket);
+    const Mesh& m = mesh(code);
+    std::shared_ptr<const TemplateModel> mod;
+    tbb::this_task_arena::isolate([&] { mod = prepare_template(m, ts, backend_); });
+    prom.set_value(mod);
+    std::lock_guard<std::mutex> lock(model_mutex_);
+    Slot& slot = models_.at(key);
+    slot.bytes = std::max<std::size_t>(1, mod->memory_bytes());
+    ++stats_.built;
+    stats_.held_bytes += slot.bytes;
+    stats_.peak_bytes = std::max(stats_.peak_bytes, stats_.held_bytes);
+    evict_over_budget(key);
+  } catch (...) {
+    prom.set_exception(std::current_exception());
   }
   return fut.get();
 }
 
-std::size_t TemplateStore::models() {
+void TemplateStore::evict_over_budget(const Key& keep) {
+  while (budget_ > 0 && stats_.held_bytes > budget_) {
+    auto victim = models_.end();
+    for (auto it = models_.begin(); it != models_.end(); ++it)
+      if (it->second.bytes > 0 && it->first != keep && (victim == models_.end() || it->second.last_use < victim->second.last_use))
+        victim = it;
+    if (victim == models_.end()) return;  // only the newest (or ones being built) left
+    stats_.held_bytes -= victim->second.bytes;
+    ++stats_.evicted;
+    models_.erase(victim);
+  }
+}
+
+TemplateStore::Stats TemplateStore::stats() {
   std::lock_guard<std::mutex> lock(model_mutex_);
-  return models_.size();
+  return stats_;
 }
 
 }  // namespace jishou

@@ -1,7 +1,9 @@
 // The run's template cache: each library mesh loaded once, and each template model (sampled
 // cloud, normals, features: engine/registration.hpp prepare_template) built once per (code,
 // density bucket) and shared by every component that needs it. Thread-safe; a model being built
-// by one task is waited for, not built twice.
+// by one task is waited for, not built twice. The models are held within a byte budget: past it
+// the least recently used are dropped (their users keep them alive) and rebuilt when needed again —
+// identically, since a model depends only on its code, bucket and the run's seed.
 #pragma once
 #include <future>
 #include <map>
@@ -24,21 +26,37 @@ double bucket_dense_spacing(int bucket);
 class TemplateStore {
  public:
   // `backend` (optional, outlives the store) computes the templates' features.
-  explicit TemplateStore(const Library& lib, const ComputeBackend* backend = nullptr) : lib_(lib), backend_(backend) {}
+  // `budget_bytes`: the models' memory held at most (0: unbounded).
+  explicit TemplateStore(const Library& lib, const ComputeBackend* backend = nullptr, std::size_t budget_bytes = 0)
+      : lib_(lib), backend_(backend), budget_(budget_bytes) {}
   // The mesh of `code`; DataError when the library lacks it.
   const Mesh& mesh(const std::string& code);
   const ComputeBackend* backend() const { return backend_; }
   // The template model of `code` at a density bucket (seeded sampling).
   std::shared_ptr<const TemplateModel> model(const std::string& code, int bucket, std::uint64_t seed);
-  // Models built so far.
-  std::size_t models();
+  struct Stats {
+    std::size_t built = 0, evicted = 0;  // models built (rebuilds included) and dropped for the budget
+    std::size_t held_bytes = 0, peak_bytes = 0;  // models' memory held now and at most
+  };
+  Stats stats();
 
  private:
   const Library& lib_;
   const ComputeBackend* backend_ = nullptr;
   std::mutex mesh_mutex_, model_mutex_;
   std::map<std::string, std::shared_ptr<Mesh>> meshes_;
-  std::map<std::pair<std::string, int>, std::shared_future<std::shared_ptr<const TemplateModel>>> models_;
+  struct Slot {
+    std::shared_future<std::shared_ptr<const TemplateModel>> model;
+    std::size_t bytes = 0;        // 0 while being built
+    std::uint64_t last_use = 0;   // tick of the latest request
+  };
+  using Key = std::pair<std::string, int>;
+  void evict_over_budget(const Key& keep);  // under model_mutex_
+
+  std::size_t budget_ = 0;
+  std::uint64_t tick_ = 0;
+  Stats stats_;
+  std::map<Key, Slot> models_;
 };
 
 }  // namespace jishou

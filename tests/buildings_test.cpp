@@ -9,6 +9,7 @@
 
 #include <OpenImageIO/imageio.h>
 #include <fmt/format.h>
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <fcntl.h>
@@ -29,6 +30,7 @@
 #include "scheduler/cloud_detections.hpp"
 #include "scheduler/ledger.hpp"
 #include "scheduler/run_lock.hpp"
+#include "scheduler/template_store.hpp"
 #include "tests/test_support.hpp"
 
 extern char** environ;
@@ -221,6 +223,57 @@ TEST_F(Buildings, DeterministicAcrossThreadCounts) {
   const auto r = run_cli("run '" + building().string() + "' --out '" + (out / "t1").string() + "' --threads 1");
   ASSERT_EQ(r.exit_code, 0) << r.err;
   expect_same_outputs(out / "t1");
+}
+
+// A template cache far under one model (every model dropped as soon as another is built, and
+// rebuilt when needed again) places exactly what the unbounded one does: a model depends only on
+// its code, density bucket and the run's seed.
+TEST_F(Buildings, ATinyTemplateCacheGivesTheSameOutputs) {
+  TempDir out;
+  const auto r = run_cli("run '" + building().string() + "' --out '" + (out / "c").string() + "' --threads 2 --json --template-cache-mb 0.001");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const auto s = nlohmann::json::parse(r.out);
+  EXPECT_GT(s["template_models_evicted"].get<int>(), 0);
+  EXPECT_GT(s["template_models"].get<int>(), summary_["template_models"].get<int>());  // rebuilds counted
+  expect_same_outputs(out / "c");
+}
+
+TEST(TemplateStore, DropsTheLeastRecentlyUsedAndRebuildsItIdentically) {
+  const Library& lib = test::starter();
+  ASSERT_GE(lib.entries.size(), 3u);
+  const std::string a = lib.entries[0].code, b = lib.entries[1].code, c = lib.entries[2].code;
+  const int bucket = density_bucket(0.01, lib.entries[0].nominal_size_m);
+  TemplateStore probe(lib);
+  const std::size_t ba = probe.model(a, bucket, 7)->memory_bytes(), bb = probe.model(b, bucket, 7)->memory_bytes(),
+                    bc = probe.model(c, bucket, 7)->memory_bytes();
+  ASSERT_GT(std::min({ba, bb, bc}), 1000u);
+  // Room for a with b or with c, not all three: a, b, a again, then c drops b (least recently used), not a.
+  const std::size_t budget = std::max(ba + bb, ba + bc);
+  TemplateStore store(lib, nullptr, budget);
+  const auto a1 = store.model(a, bucket, 7);
+  (void)store.model(b, bucket, 7);
+  (void)store.model(a, bucket, 7);
+  (void)store.model(c, bucket, 7);
+  TemplateStore::Stats st = store.stats();
+  EXPECT_EQ(st.built, 3u);
+  EXPECT_EQ(st.evicted, 1u);
+  EXPECT_EQ(st.held_bytes, ba + bc);
+  EXPECT_EQ(st.peak_bytes, ba + bb + bc);
+  EXPECT_EQ(store.model(a, bucket, 7), a1) << "the most recently used model was dropped";
+  EXPECT_EQ(store.stats().built, 3u);
+  // A model far over the budget is still served, and the rest dropped for it; rebuilt, it is the same.
+  TemplateStore tiny(lib, nullptr, 1);
+  const auto t1 = tiny.model(a, bucket, 7);
+  (void)tiny.model(b, bucket, 7);
+  const auto t2 = tiny.model(a, bucket, 7);
+  st = tiny.stats();
+  EXPECT_EQ(st.built, 3u);
+  EXPECT_EQ(st.evicted, 2u);
+  ASSERT_NE(t1, t2);
+  ASSERT_EQ(t1->dense.size(), t2->dense.size());
+  EXPECT_TRUE(std::equal(t1->dense.begin(), t1->dense.end(), t2->dense.begin()));
+  ASSERT_EQ(t1->features.size(), t2->features.size());
+  for (std::size_t i = 0; i < t1->features.size(); ++i) ASSERT_EQ(t1->features[i], t2->features[i]) << "feature " << i;
 }
 
 TEST_F(Buildings, ResumeAfterKillsAtSeveralPoints) {

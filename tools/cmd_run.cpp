@@ -31,6 +31,7 @@ extern "C" void on_signal(int sig) {
 struct RunOptions {
   std::string input, out, library, shard, backend = "cpu", detect = "auto";
   int threads = 0, buildings_in_flight = 2, components_in_flight = 0;
+  double template_cache_mb = RunSettings{}.template_cache_mb;
   std::uint64_t seed = 1;
   bool resume = false, json = false, no_preview = false, no_ridge_infill = false, force = false;
   bool ifc_baked = false, glb_scan = false, no_viewer = false;
@@ -53,6 +54,7 @@ void run(const RunOptions& o, int& exit_code, const std::string& command) {
   st.rule.top_n = o.top_n;
   st.buildings_in_flight = o.buildings_in_flight;
   st.components_in_flight = o.components_in_flight;
+  st.template_cache_mb = o.template_cache_mb;
   st.preview = !o.no_preview;
   st.exports.ifc_baked = o.ifc_baked;
   st.exports.glb_scan = o.glb_scan;
@@ -167,6 +169,9 @@ void setup(CLI::App& app, int& exit_code) {
       ->check(CLI::Range(1, 64));
   sub->add_option("--components-in-flight", o->components_in_flight, "Components registering at once (default 2 × threads)")
       ->check(CLI::Range(1, 4096));
+  sub->add_option("--template-cache-mb", o->template_cache_mb,
+                  "Template models held at most, MB (least recently used dropped and rebuilt identically; 0 = unbounded)")
+      ->check(CLI::Range(0.0, 1e6));
   sub->add_option("--backend", o->backend, "FPFH, matching and scoring on: cpu (oneTBB), opencl, auto")
       ->check(CLI::IsMember({"cpu", "opencl", "auto"}));
   sub->add_option("--detect", o->detect,

@@ -73,6 +73,26 @@ std::vector<Eigen::Vector3f> pick(std::span<const Eigen::Vector3f> pts, std::siz
 }
 }  // namespace
 
+namespace {
+// Drops the dense samples no ray from outside reaches (faces inside closed parts), unless that
+// would leave fewer than min_exterior_fraction of them.
+void keep_exterior(const Mesh& local, TemplateModel& model, const TemplateSettings& s) {
+  const std::vector<bool> ext = exterior_samples(local, model.dense, model.dense_normals, s.exterior_rays, "template");
+  const auto n = std::size_t(std::count(ext.begin(), ext.end(), true));
+  log_debug("template: {} of {} samples seen from outside", n, ext.size());
+  if (double(n) < s.min_exterior_fraction * double(ext.size())) return;
+  std::size_t k = 0;
+  for (std::size_t i = 0; i < ext.size(); ++i)
+    if (ext[i]) {
+      model.dense[k] = model.dense[i];
+      model.dense_normals[k] = model.dense_normals[i];
+      ++k;
+    }
+  model.dense.resize(k);
+  model.dense_normals.resize(k);
+}
+}  // namespace
+
 std::size_t TemplateModel::memory_bytes() const {
   const std::size_t v = sizeof(Eigen::Vector3f);
   return sizeof(TemplateModel) + (dense.capacity() + dense_normals.capacity() + keypoints.capacity() + score_points.capacity()) * v +
@@ -101,6 +121,7 @@ std::shared_ptr<const TemplateModel> prepare_template(const Mesh& mesh, const Te
   const SampleResult sample = sample_surface(local, ss, "template");
   model->dense = sample.cloud.points;
   model->dense_normals = sample.cloud.normals;
+  if (s.exterior_rays > 0) keep_exterior(local, *model, s);
   model->voxel = model->size * s.feature_voxel_fraction;
   model->dense_index = std::make_unique<NearestIndex>(model->dense, float(kIndexCellVoxels * model->voxel));
   model->keypoints = voxel_downsample(model->dense, model->voxel);

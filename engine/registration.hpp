@@ -35,6 +35,9 @@ struct TemplateSettings {
   double normal_radius_voxels = 2.5; // PCA neighbourhood cap, in voxels
   double fpfh_radius_voxels = 5.0;   // FPFH radius, in voxels
   std::size_t score_points = 300;    // template points scoring each SAC-IA hypothesis
+  int exterior_rays = 32;            // samples kept only where one of this many rays leaves the mesh (no scanner sees
+                                     // a face inside a closed part); 0: every sample
+  double min_exterior_fraction = 0.2;  // fewer exterior samples than this share: the mesh is not closed, all kept
 };
 
 struct TemplateModel {

@@ -283,4 +283,44 @@ SurfaceSampleSettings match_density(const Mesh& mesh, const Cloud& scan, double 
   return out;
 }
 
+std::vector<bool> exterior_samples(const Mesh& mesh, const std::vector<Eigen::Vector3f>& points,
+                                   const std::vector<Eigen::Vector3f>& normals, int directions, const std::string& name) {
+  std::vector<bool> out(points.size(), false);
+  if (points.empty() || directions < 1) return out;
+  if (!normals.empty() && normals.size() != points.size())
+    throw UsageError(fmt::format("{}: {} normals for {} points", name, normals.size(), points.size()));
+  Mesh local = mesh;
+  local.origin.setZero();
+  const EmbreeScene scene(local, name);
+  const auto [lo, hi] = local.local_bounds();
+  // Rays start this far off the surface (relative to the mesh's size): past float noise on the
+  // sample's own face, far under any feature a template has.
+  const float eps = 1e-5f * std::max(1e-6f, (hi - lo).maxCoeff());
+  std::vector<std::uint32_t> open(points.size());
+  for (std::size_t i = 0; i < open.size(); ++i) open[i] = std::uint32_t(i);
+  const double golden = std::numbers::pi * (3.0 - std::sqrt(5.0));
+  // Pass k: −2 along each normal, −1 against it (most exterior samples leave at once), then the
+  // sphere's directions.
+  for (int k = normals.empty() ? 0 : -2; k < directions && !open.empty(); ++k) {
+    const double z = 1.0 - (2.0 * k + 1.0) / double(directions), r = std::sqrt(std::max(0.0, 1.0 - z * z));
+    const Eigen::Vector3f fixed = Eigen::Vector3d(r * std::cos(golden * k), r * std::sin(golden * k), z).cast<float>();
+    std::vector<Ray> rays(open.size());
+    for (std::size_t j = 0; j < open.size(); ++j) {
+      const Eigen::Vector3f d = k == -2 ? normals[open[j]] : k == -1 ? Eigen::Vector3f(-normals[open[j]]) : fixed;
+      rays[j].origin = points[open[j]] + eps * d;
+      rays[j].direction = d;
+      rays[j].tnear = eps;
+    }
+    std::vector<RayHit> hits(rays.size());
+    scene.intersect(rays, hits);
+    std::vector<std::uint32_t> still;
+    for (std::size_t j = 0; j < open.size(); ++j) {
+      if (hits[j].hit) still.push_back(open[j]);
+      else out[open[j]] = true;
+    }
+    open.swap(still);
+  }
+  return out;
+}
+
 }  // namespace jishou

@@ -59,6 +59,15 @@ struct ScanResult {
   std::vector<std::size_t> hits_per_view;
 };
 
+// Which surface samples can be seen from outside the mesh: sample i is exterior when a ray along
+// its normal, against it, or along one of `directions` (a Fibonacci sphere) leaves it without
+// hitting the mesh. Samples on faces inside a closed part (a primitive sunk into another) or deep
+// in a closed pocket are not; a scanner never sees them. `points` (and `normals`, one per point or
+// none) in the mesh's local frame, as sample_surface gives them.
+std::vector<bool> exterior_samples(const Mesh& mesh, const std::vector<Eigen::Vector3f>& points,
+                                   const std::vector<Eigen::Vector3f>& normals, int directions = 32,
+                                   const std::string& name = "mesh");
+
 // Throws UsageError for no viewpoints or a viewpoint inside the bounding sphere.
 ScanResult virtual_scan(const Mesh& mesh, const VirtualScanSettings& settings, const std::string& name = "mesh");
 

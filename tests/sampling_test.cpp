@@ -397,6 +397,55 @@ TEST(SurfaceSampling, BadSettingsThrow) {
   }
 }
 
+TEST(ExteriorSamples, FacesInsideClosedPartsAreNotSeenFromOutside) {
+  // A unit cube with a cube of half-size 0.2 sunk into its +x face (centre x = 0.45: 0.15 of it
+  // stands out) and one of half-size 0.1 wholly inside. Seen from outside: the big cube but the
+  // patch the sunk one covers, and the sunk cube's part beyond x = 0.5; nothing of the inner one.
+  Mesh m = cube();
+  const auto add = [&](float h, const Eigen::Vector3f& at) {
+    const Mesh c = cube(h);
+    const auto base = std::uint32_t(m.vertices.size());
+    for (const auto& v : c.vertices) m.vertices.push_back(v + at);
+    for (const auto& f : c.faces) m.faces.push_back({f[0] + base, f[1] + base, f[2] + base});
+  };
+  add(0.2f, {0.45f, 0, 0});
+  add(0.1f, {-0.2f, 0, 0});
+  SurfaceSampleSettings ss;
+  ss.points = 20000;
+  const Cloud sampled = sample_surface(m, ss, "cubes").cloud;
+  const auto& pts = sampled.points;
+  const std::vector<bool> ext = exterior_samples(m, pts, sampled.normals, 32, "cubes");
+  EXPECT_EQ(exterior_samples(m, pts, {}, 32, "cubes"), ext);  // the normal rays first: faster, here the same
+  ASSERT_EQ(ext.size(), pts.size());
+  constexpr float kEdge = 0.01f;  // samples this near a part's boundary are not judged
+  const auto near = [](float a, float b) { return std::abs(a - b) < kEdge; };
+  std::size_t judged = 0, wrong = 0, hidden = 0;
+  for (std::size_t i = 0; i < pts.size(); ++i) {
+    const Eigen::Vector3f p = pts[i];
+    const bool on_inner = p.cwiseAbs().maxCoeff() < 0.5f - kEdge && (p - Eigen::Vector3f(-0.2f, 0, 0)).cwiseAbs().maxCoeff() < 0.1f + kEdge;
+    const Eigen::Vector3f q = (p - Eigen::Vector3f(0.45f, 0, 0)).cwiseAbs();
+    const bool on_sunk = !on_inner && q.maxCoeff() < 0.2f + kEdge && p.x() > 0.25f - kEdge && !(near(p.x(), 0.5f) && q.y() < 0.2f);
+    if (near(p.x(), 0.5f) || near(std::abs(q.y()), 0.2f) || near(std::abs(q.z()), 0.2f)) continue;
+    bool expect;
+    if (on_inner) expect = false;
+    else if (on_sunk) expect = p.x() > 0.5f;
+    else expect = true;  // the big cube's faces, off the covered patch
+    ++judged;
+    wrong += ext[i] != expect;
+    hidden += !ext[i];
+  }
+  EXPECT_GT(judged, pts.size() / 2);
+  EXPECT_GT(hidden, judged / 20);
+  EXPECT_EQ(wrong, 0u) << wrong << " of " << judged << " samples judged wrong";
+  // An open surface (one face pair) is all exterior.
+  Mesh quad;
+  quad.vertices = {{0, 0, 0}, {1, 0, 0}, {1, 1, 0}, {0, 1, 0}};
+  quad.faces = {{0, 1, 2}, {0, 2, 3}};
+  const auto qp = sample_surface(quad, ss, "quad").cloud.points;
+  const auto qe = exterior_samples(quad, qp, {}, 32, "quad");
+  EXPECT_EQ(std::size_t(std::count(qe.begin(), qe.end(), true)), qp.size());
+}
+
 // ---------------------------------------------------------------- virtual scanning
 
 TEST(VirtualScan, CubeFromOneSideSeesOnlyTheNearFace) {

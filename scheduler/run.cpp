@@ -1,5 +1,7 @@
 #include "scheduler/run.hpp"
 
+#include <malloc.h>
+
 #include <fmt/format.h>
 #include <oneapi/tbb/flow_graph.h>
 #include <oneapi/tbb/task_arena.h>
@@ -281,6 +283,7 @@ std::exception_ptr run_graph(RunPlan& plan, RunNodes& nodes, const RunSettings& 
 }
 
 constexpr std::size_t kThroughputSamples = 256;
+constexpr int kMappedAllocationBytes = 1 << 20;  // allocations from 1 MiB on get their own mapping
 
 nlohmann::ordered_json run_summary(const RunInputs& inputs, const RunSettings& st, const RunPlan& plan,
                                    const RunNodes& nodes, long long run_id, int threads, double secs,
@@ -341,6 +344,10 @@ void refuse_broken_library(const Library& lib) {
 
 nlohmann::ordered_json run_buildings(const RunInputs& inputs, const RunSettings& settings) {
   const auto t_run = Clock::now();
+  // Clouds and crops of this size and more are mapped and unmapped, never kept in the heap: glibc's
+  // moving threshold would otherwise rise to the largest freed cloud and let each building's
+  // leftovers fragment the heap (a night run's peak grew with its number of buildings).
+  mallopt(M_MMAP_THRESHOLD, kMappedAllocationBytes);
   RunSettings st = settings;
   // The viewer's assets before any work: a run without them would end without its viewers.
   if (st.exports.viewer && !st.exports.viewer_assets)

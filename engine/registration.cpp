@@ -71,9 +71,7 @@ std::vector<Eigen::Vector3f> pick(std::span<const Eigen::Vector3f> pts, std::siz
   for (auto i : random_subset(pts.size(), count, seed)) out.push_back(pts[i]);
   return out;
 }
-}  // namespace
 
-namespace {
 // Drops the dense samples no ray from outside reaches (faces inside closed parts), unless that
 // would leave fewer than min_exterior_fraction of them.
 void keep_exterior(const Mesh& local, TemplateModel& model, const TemplateSettings& s) {

@@ -48,25 +48,26 @@ std::shared_ptr<const TemplateModel> TemplateStore::model(const std::string& cod
     fut = it->second.model;
   }
   if (!mine) return fut.get();
+  std::shared_ptr<const TemplateModel> mod;
   try {
     TemplateSettings ts;
     ts.seed = seed;
     ts.dense_spacing = bucket_dense_spacing(bucket);
     const Mesh& m = mesh(code);
-    std::shared_ptr<const TemplateModel> mod;
     tbb::this_task_arena::isolate([&] { mod = prepare_template(m, ts, backend_); });
-    prom.set_value(mod);
-    std::lock_guard<std::mutex> lock(model_mutex_);
-    Slot& slot = models_.at(key);
-    slot.bytes = std::max<std::size_t>(1, mod->memory_bytes());
-    ++stats_.built;
-    stats_.held_bytes += slot.bytes;
-    stats_.peak_bytes = std::max(stats_.peak_bytes, stats_.held_bytes);
-    evict_over_budget(key);
   } catch (...) {
-    prom.set_exception(std::current_exception());
+    prom.set_exception(std::current_exception());  // every waiter (and later caller) gets the error
+    return fut.get();
   }
-  return fut.get();
+  const std::size_t bytes = std::max<std::size_t>(1, mod->memory_bytes());
+  prom.set_value(mod);
+  std::lock_guard<std::mutex> lock(model_mutex_);
+  models_.at(key).bytes = bytes;  // only this builder's own slot, never dropped while bytes == 0
+  ++stats_.built;
+  stats_.held_bytes += bytes;
+  stats_.peak_bytes = std::max(stats_.peak_bytes, stats_.held_bytes);
+  evict_over_budget(key);
+  return mod;
 }
 
 void TemplateStore::evict_over_budget(const Key& keep) {
